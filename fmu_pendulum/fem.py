@@ -1,0 +1,484 @@
+"""Full-fidelity FEM pendulum: nonlinear plane-stress elastodynamics with an energy–momentum scheme.
+
+Time integration (Simo & Tarnow 1992; see README, "Integrator"): with u_n, v_n known and the
+drive torque held constant over [t_n, t_n+1],
+
+    M (v_n+1 − v_n)/dt = f_ext(u_mid) − ∫ h F_mid S(C_avg) : ∇w dx − Bᵀλ,     B u_n+1 = 0,
+    (u_n+1 − u_n)/dt = (v_n + v_n+1)/2,
+
+with F_mid = I + ∇(u_n + u_n+1)/2 and C_avg = (C_n + C_n+1)/2. Because the stress is evaluated at
+the averaged right Cauchy–Green tensor and pushed forward with the midpoint gradient, the scheme
+conserves angular momentum exactly and energy exactly for a quadratic energy in C (to O(|ΔC|³) for
+Neo-Hookean, i.e. to round-off for steel strains), which is what keeps long spins and swings
+bounded where plain Newmark on total-Lagrangian displacements blows up. There is no acceleration
+state, so a torque that jumps between steps acts over the whole step (no half-step lag).
+
+Nonlinear solve: quasi-Newton with the reference tangent (2/dt²) M + ½ K₀, factorized once per dt
+and rotated to the current angle (the tangent of a rigidly rotated body is Q K₀ Qᵀ with Q the
+block rotation of all vector dofs and of the two hinge multipliers). Each iteration is then one
+residual assembly, one back-substitution and two vector rotations. If it contracts slowly (large
+rotation per step) the step switches to full Newton with the exact, non-symmetric tangent.
+A step whose Newton iteration fails is rejected and retried as two half steps, recursively; when
+that also fails, `NewtonFailure` is raised with the state unchanged.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import ngsolve as ngs
+import numpy as np
+from ngsolve import (BilinearForm, CF, Cof, FESpace, GridFunction, Grad, Id, InnerProduct,
+                     Integrate, LinearForm, NumberSpace, Parameter, Sym, VectorH1, ds, dx,
+                     specialcf, x, y)
+
+from .geometry import HINGE, make_mesh
+from .material import NeoHookean
+from .params import PendulumParams
+from .rigid import RigidProperties
+
+ngs.SetNumThreads(1)  # one thread: bit-for-bit reproducible assembly and solves
+
+
+class NewtonFailure(RuntimeError):
+    """The nonlinear solve of a step did not converge, even after step halving."""
+
+
+# Symmetric compositions of the (symmetric, second-order) energy-momentum step: fourth order in
+# the slow rigid-body motion, every sub-step still conserving energy and angular momentum.
+# Yoshida's triple jump (Phys. Lett. A 150, 1990) and Suzuki's five-stage fractal (ibid. 146).
+_Y1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
+_S1 = 1.0 / (4.0 - 4.0 ** (1.0 / 3.0))
+COMPOSITIONS = {
+    "em2": (1.0,),
+    "yoshida4": (_Y1, 1.0 - 2.0 * _Y1, _Y1),
+    "suzuki4": (_S1, _S1, 1.0 - 4.0 * _S1, _S1, _S1),
+}
+
+
+@dataclass
+class SolverOptions:
+    scheme: str = "yoshida4"    # one of COMPOSITIONS
+    tol_u: float = 1e-10        # Newton stops when max |Δu| < tol_u [m]
+    max_iter: int = 25          # iterations per attempt
+    slow_rate: float = 0.3      # quasi-Newton contraction above this switches to full Newton
+    max_halvings: int = 6       # a failing step is split into at most 2**max_halvings sub-steps
+    compile: bool = True        # compile the coefficient-function trees (Compile())
+    realcompile: bool = False   # compile them to machine code (needs ngscxx, costs seconds once)
+
+
+@dataclass
+class FEMState:
+    """Everything the integrator needs to continue: restoring it reproduces the run bit for bit."""
+    t: float
+    u: np.ndarray        # displacement and hinge multipliers
+    v: np.ndarray        # velocity (multiplier entries unused)
+    theta: float         # unwrapped rigid proxy angle
+    Mz_last: float
+    work: float          # work done by the drive torque since the start [J]
+
+    def copy(self) -> "FEMState":
+        return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last, self.work)
+
+
+class FEMPendulum:
+    """Deformable pendulum driven by a follower torque at the hinge.
+
+    Parameters are a `PendulumParams`; θ0 [rad] and ω0 [rad/s] set a rigid initial rotation and
+    rigid velocity field. Use `step(Mz, dt)` or `advance(Mz, H, dt_max)`; read `theta`, `omega`,
+    `alpha`, `energy()`, `angular_momentum()`; `stress()` only when stresses are wanted.
+    """
+
+    def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
+                 omega0: float = 0.0, options: SolverOptions | None = None, mesh=None):
+        self.p = (params or PendulumParams()).validate()
+        for name, val in (("theta0", theta0), ("omega0", omega0)):
+            if not math.isfinite(float(val)):
+                raise ValueError(f"{name} must be finite, got {val!r}")
+        self.opt = options or SolverOptions()
+        if self.opt.scheme not in COMPOSITIONS:
+            raise ValueError(f"unknown scheme {self.opt.scheme!r}, choose from {sorted(COMPOSITIONS)}")
+        self._gammas = COMPOSITIONS[self.opt.scheme]
+        self.theta0, self.omega0 = float(theta0), float(omega0)
+        self.mesh = mesh if mesh is not None else make_mesh(self.p)
+        self.material = NeoHookean(self.p)
+        self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
+        self.stats = {"steps": 0, "newton_iterations": 0, "rejections": 0,
+                      "factorizations": 0, "full_newton_steps": 0}
+        self._build_spaces()
+        self._build_forms()
+        self._precompute_vectors()
+        self._inverses = {}
+        self._trace = None  # set to a list to record (iteration, full Newton?, |du|)
+        self.reset()
+
+    # ------------------------------------------------------------------ setup
+    def _build_spaces(self):
+        p = self.p
+        self.V = VectorH1(self.mesh, order=int(p.order))
+        q = NumberSpace(self.mesh, definedon=self.mesh.Boundaries(HINGE))
+        self.X = FESpace([self.V, q, q])
+        self.nV = self.V.ndof
+        self.ns = self.nV // 2                       # [x-components | y-components | λx, λy]
+        self.gf = GridFunction(self.X)               # u_n+1 (the Newton iterate)
+        self.gf_old = GridFunction(self.X)           # u_n
+        self._u = self.gf.vec.FV().NumPy()
+        self._u_old = self.gf_old.vec.FV().NumPy()
+        self._tmp = self.gf.vec.CreateVector()
+        self._tmp2 = self.gf.vec.CreateVector()
+
+    def _cf(self, expr):
+        if not self.opt.compile:
+            return expr
+        return expr.Compile(realcompile=self.opt.realcompile, wait=True)
+
+    def _build_forms(self):
+        p, mat = self.p, self.material
+        h = p.thickness
+        (u, lx, ly), (w, mx, my) = self.X.TnT()
+        un = self.gf_old.components[0]
+        self._kappa = p.E * h  # scales the hinge rows to the size of the stiffness entries
+        kap = self._kappa
+        hinge = kap * (u[0] * mx + u[1] * my + w[0] * lx + w[1] * ly) * ds(HINGE)
+
+        # internal force of the energy-momentum scheme
+        Fn1 = Id(2) + Grad(u)
+        Fn = Id(2) + Grad(un)
+        F_mid = Id(2) + 0.5 * (Grad(u) + Grad(un))
+        C_avg = 0.5 * (Fn1.trans * Fn1 + Fn.trans * Fn)
+        P = F_mid * mat.pk2(C_avg)
+        self._a_int = BilinearForm(self.X, nonassemble=True)
+        self._a_int += self._cf(h * InnerProduct(P, Grad(w))) * dx
+        self._a_int += hinge
+
+        # follower traction at the midpoint configuration, t0 = p0 ω(X) cof(F_mid) N
+        N = specialcf.normal(2)
+        self._weight = x / p.r_rod  # zero mean on the symmetric hinge edge: pure torque
+        self._p0 = Parameter(0.0)
+        Fb = Id(2) + 0.5 * (Grad(u).Trace() + Grad(un).Trace())
+        t_follow = self._p0 * self._weight * (Cof(Fb) * N)
+        self._a_follow = BilinearForm(self.X, nonassemble=True)
+        self._a_follow += self._cf(-InnerProduct(t_follow, w)) * ds(HINGE)
+
+        # exact tangent (fallback only): the same residual plus the inertia term
+        self._c_mass = Parameter(1.0)  # 2/dt²
+        self._a_tangent = BilinearForm(self.X)
+        self._a_tangent += self._cf(h * InnerProduct(P, Grad(w))) * dx
+        self._a_tangent += self._c_mass * p.rho_area * InnerProduct(u, w) * dx
+        self._a_tangent += hinge
+        if p.follower:
+            self._a_tangent += self._cf(-InnerProduct(t_follow, w)) * ds(HINGE)
+
+        # reference tangent pieces
+        self._mass = BilinearForm(self.X)
+        self._mass += p.rho_area * InnerProduct(u, w) * dx
+        self._mass.Assemble()
+        # torque-to-traction map: D = ∫ ω (X × N)_z ds, so p0 = Mz / D
+        self._D = Integrate(self._weight * (x * N[1] - y * N[0]), self.mesh,
+                            definedon=self.mesh.Boundaries(HINGE))
+
+    def _reference_inverse(self, dt: float):
+        """((2/dt²) M + ½ K₀ with the hinge rows)⁻¹, factorized once per distinct dt."""
+        dt = abs(dt)  # the matrix depends on dt² only; backward sub-steps share it
+        inv = self._inverses.get(dt)
+        if inv is None:
+            p, mat = self.p, self.material
+            (u, lx, ly), (w, mx, my) = self.X.TnT()
+            kap = self._kappa
+            a = BilinearForm(self.X, symmetric=True)
+            eps_u, eps_w = Sym(Grad(u)), Sym(Grad(w))
+            a += (2.0 / dt ** 2 * p.rho_area * InnerProduct(u, w)
+                  + 0.5 * p.thickness * InnerProduct(mat.hooke(eps_u), eps_w)) * dx
+            a += kap * (u[0] * mx + u[1] * my + w[0] * lx + w[1] * ly) * ds(HINGE)
+            a.Assemble()
+            inv = a.mat.Inverse(self.X.FreeDofs(), inverse="sparsecholesky")
+            if len(self._inverses) >= 4:  # a variable-step master must not grow this forever
+                self._inverses.pop(next(iter(self._inverses)))
+            self._inverses[dt] = (a, inv)
+            self.stats["factorizations"] += 1
+        return self._inverses[dt][1]
+
+    def _precompute_vectors(self):
+        p = self.p
+        w = self.X.TestFunction()[0]
+        mesh = self.mesh
+
+        def assemble(expr, region):
+            lf = LinearForm(self.X)
+            lf += expr * region
+            lf.Assemble()
+            return lf.vec.FV().NumPy()[: self.nV].copy()
+
+        # best-fit rotation (tutorial proxy): s = ∫ X × u, c = ∫ X·(X + u), θ = atan2(s, c)
+        self._s_vec = assemble(x * w[1] - y * w[0], dx)
+        self._c_vec = assemble(x * w[0] + y * w[1], dx)
+        self._c0 = Integrate(x * x + y * y, mesh)
+        # reference positions as coefficient vector (exact in the isoparametric space)
+        gX = GridFunction(self.V)
+        gX.Set(CF((x, y)))
+        self._X = gX.vec.FV().NumPy().copy()
+        # external loads that do not depend on the state
+        self._f_grav = assemble(-p.rho_area * p.g * w[1], dx) if p.gravity else None
+        N = specialcf.normal(2)
+        self._f_fixed = assemble(self._weight * InnerProduct(N, w), ds(HINGE)) / self._D
+        # M as a scipy matrix on the V block, for the momentum/energy dot products
+        import scipy.sparse as sp
+        rows, cols, vals = self._mass.mat.COO()
+        M = sp.csr_matrix((np.asarray(vals), (np.asarray(rows), np.asarray(cols))),
+                          shape=(self.X.ndof, self.X.ndof))
+        self._M = M[: self.nV, : self.nV].tocsr()
+
+    # ------------------------------------------------------------------ state
+    def reset(self):
+        """Back to the initial rigid state (θ0, ω0) at t = 0."""
+        c, s = math.cos(self.theta0), math.sin(self.theta0)
+        xr = self._rotate_V(self._X, c, s)
+        u = np.zeros(self.X.ndof)
+        u[: self.nV] = xr - self._X
+        v = np.zeros(self.X.ndof)
+        v[: self.nV] = self.omega0 * self._perp(xr)
+        self._state = FEMState(0.0, u, v, self.theta0, 0.0, 0.0)
+
+    def get_state(self) -> FEMState:
+        return self._state.copy()
+
+    def set_state(self, state: FEMState):
+        if state.u.shape != (self.X.ndof,) or state.v.shape != (self.X.ndof,):
+            raise ValueError("state does not belong to this mesh")
+        self._state = state.copy()
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def t(self) -> float:
+        return self._state.t
+
+    @property
+    def theta(self) -> float:
+        """Rigid proxy angle [rad], unwrapped (continuous over full turns)."""
+        return self._state.theta
+
+    @property
+    def omega(self) -> float:
+        """Rigid proxy angular velocity L/I about the pivot [rad/s]."""
+        xc = self._X + self._state.u[: self.nV]
+        return self._angular_momentum(xc, self._state.v) / float(xc @ (self._M @ xc))
+
+    @property
+    def alpha(self) -> float:
+        """Angular acceleration consistent with the held torque at the current θ [rad/s²]."""
+        return float(self.rigid.alpha(self.theta, self._state.Mz_last))
+
+    def angular_momentum(self) -> float:
+        """Angular momentum about the pivot [kg m²/s]."""
+        return self._angular_momentum(self._X + self._state.u[: self.nV], self._state.v)
+
+    def energy(self) -> dict:
+        """Kinetic, strain and gravity energy and their total [J]; the strain part integrates."""
+        st = self._state
+        vV = st.v[: self.nV]
+        kin = 0.5 * float(vV @ (self._M @ vV))
+        self._u_old[:] = st.u
+        Fo = Id(2) + Grad(self.gf_old.components[0])
+        strain = self.p.thickness * Integrate(self.material.energy(Fo.trans * Fo), self.mesh)
+        grav = 0.0
+        if self._f_grav is not None:
+            grav = -float(self._f_grav @ (self._X + st.u[: self.nV]))
+        return {"kinetic": kin, "strain": strain, "gravity": grav,
+                "total": kin + strain + grav, "work": st.work}
+
+    def displacement(self):
+        """Current displacement as an NGSolve GridFunction on the vector space."""
+        g = GridFunction(self.V)
+        g.vec.FV().NumPy()[:] = self._state.u[: self.nV]
+        return g
+
+    def stress(self):
+        """(Cauchy stress, von Mises) GridFunctions of the current state, order of the mesh."""
+        from ngsolve import H1, MatrixValued
+        ud = self.displacement()
+        F = Id(2) + Grad(ud)
+        S_sigma = MatrixValued(H1(self.mesh, order=int(self.p.order)))
+        S_vm = H1(self.mesh, order=int(self.p.order))
+        sig, vm = GridFunction(S_sigma), GridFunction(S_vm)
+        sig.Interpolate(self.material.cauchy(F))
+        vm.Set(self.material.von_mises(F))
+        return sig, vm
+
+    def max_von_mises(self) -> float:
+        return float(np.max(self.stress()[1].vec.FV().NumPy()))
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, Mz: float, dt: float):
+        """Advance by dt [s] with the drive torque Mz [N m] held over the step.
+
+        Raises ValueError for a non-finite torque or a non-positive/non-finite step and
+        NewtonFailure when the step cannot be solved; in both cases the state is unchanged.
+        """
+        Mz, dt = _check_inputs(Mz, dt)
+        start = self._state.copy()
+        try:
+            self._step_halving(Mz, dt, self.opt.max_halvings)
+        except BaseException:
+            self._state = start
+            raise
+        self.stats["steps"] += 1
+
+    def advance(self, Mz: float, H: float, dt_max: float):
+        """Advance by H in ⌈H/dt_max⌉ equal internal steps that land exactly on t + H; atomic."""
+        Mz, H = _check_inputs(Mz, H)
+        if not (math.isfinite(dt_max) and dt_max > 0):
+            raise ValueError(f"dt_max must be finite and > 0, got {dt_max!r}")
+        n = max(1, math.ceil(H / dt_max - 1e-9))
+        t_end = self._state.t + H
+        start = self._state.copy()
+        try:
+            for _ in range(n):
+                self.step(Mz, H / n)
+        except BaseException:
+            self._state = start
+            raise
+        self._state.t = t_end  # no accumulated round-off in the communication time
+
+    def _step_halving(self, Mz, dt, halvings):
+        saved = self._state.copy()
+        try:
+            for gamma in self._gammas:
+                self._solve_step(Mz, gamma * dt)
+        except NewtonFailure:
+            if halvings <= 0:
+                raise
+            self._state = saved
+            self.stats["rejections"] += 1
+            self._step_halving(Mz, dt / 2, halvings - 1)
+            self._step_halving(Mz, dt / 2, halvings - 1)
+
+    def _solve_step(self, Mz: float, dt: float):
+        st, opt, nV = self._state, self.opt, self.nV
+        u, uo = self._u, self._u_old
+        uo[:] = st.u
+        vn = st.v
+        p0 = Mz / self._D
+        self._p0.Set(p0 if self.p.follower else 0.0)
+        torque_on = self.p.follower and Mz != 0.0
+        f_const = np.zeros(self.X.ndof)  # external loads independent of u
+        if self._f_grav is not None:
+            f_const[:nV] += self._f_grav
+        if not self.p.follower and Mz != 0.0:
+            f_const[:nV] += Mz * self._f_fixed
+        Mv = self._M @ (uo[:nV] + dt * vn[:nV])   # inertia: (2/dt²) M (u − u_n − dt v_n)
+        c = 2.0 / dt ** 2
+
+        # predictor: rigid rotation of the last configuration about the pivot
+        dth = self.omega * dt + 0.5 * self.rigid.alpha(st.theta, Mz) * dt * dt
+        xo = self._X + uo[:nV]
+        u[:nV] = self._rotate_V(xo, math.cos(dth), math.sin(dth)) - self._X
+        u[nV:] = uo[nV:]
+
+        inv = None
+        last = math.inf
+        full = False
+        r = self._tmp
+        for it in range(1, opt.max_iter + 1):
+            self._a_int.Apply(self.gf.vec, r)
+            if torque_on:
+                self._a_follow.Apply(self.gf.vec, self._tmp2)
+                r.data += self._tmp2
+            rn = r.FV().NumPy()
+            rn[:nV] += c * (self._M @ u[:nV] - Mv)
+            rn -= f_const
+            if full:
+                self._c_mass.Set(c)
+                self._a_tangent.AssembleLinearization(self.gf.vec)
+                du = (self._a_tangent.mat.Inverse(self.X.FreeDofs(), inverse="umfpack") * r)
+                self.stats["factorizations"] += 1
+                dun = du.Evaluate().FV().NumPy()
+            else:
+                if inv is None:
+                    inv = self._reference_inverse(dt)
+                # tangent of the rotated body ≈ Q_mid A₀ Q_n+1ᵀ: the stress is pushed forward
+                # with F_mid (output side) and the strain is taken at F_n+1 (input side); the
+                # hinge rows transform the other way round
+                th_new = _unwrap(st.theta, self._proxy_angle(u))
+                th_mid = 0.5 * (st.theta + th_new)
+                rn[:] = self._rotate_X(rn, -th_mid, -th_new)
+                self._tmp2.data = inv * r
+                dun = self._rotate_X(self._tmp2.FV().NumPy(), th_new, th_mid)
+            if not np.all(np.isfinite(dun)):
+                raise NewtonFailure("non-finite Newton update")
+            u -= dun
+            self.stats["newton_iterations"] += 1
+            err = float(np.max(np.abs(dun[:nV])))
+            if self._trace is not None:
+                self._trace.append((it, full, err))
+            if err < opt.tol_u:
+                break
+            if not full and it >= 2 and err > opt.slow_rate * last:
+                full = True
+                self.stats["full_newton_steps"] += 1
+            elif full and it >= 3 and err > last:
+                raise NewtonFailure(f"Newton diverges (|du| {err:.3e} after {it} iterations)")
+            last = err
+        else:
+            raise NewtonFailure(f"Newton did not converge in {opt.max_iter} iterations "
+                                f"(|du| = {err:.3e} m)")
+
+        v_new = np.zeros_like(vn)
+        v_new[:nV] = 2.0 / dt * (u[:nV] - uo[:nV]) - vn[:nV]
+        work = st.work
+        if Mz != 0.0:
+            if self.p.follower:
+                self._a_follow.Apply(self.gf.vec, self._tmp2)
+                f_t = -self._tmp2.FV().NumPy()[:nV]
+            else:
+                f_t = Mz * self._f_fixed
+            work += float(f_t @ (u[:nV] - uo[:nV]))
+        theta_new = _unwrap(st.theta, self._proxy_angle(u))
+        self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work)
+
+    # ------------------------------------------------------------------ helpers
+    def _proxy_angle(self, u) -> float:
+        uV = u[: self.nV]
+        return math.atan2(float(self._s_vec @ uV), self._c0 + float(self._c_vec @ uV))
+
+    def _rotate_V(self, a, c, s):
+        n = self.ns
+        out = np.empty_like(a)
+        out[:n] = c * a[:n] - s * a[n:2 * n]
+        out[n:2 * n] = s * a[:n] + c * a[n:2 * n]
+        return out
+
+    def _rotate_X(self, a, angle_V, angle_lam):
+        """Rotate the vector dofs by angle_V and the hinge multiplier pair by angle_lam."""
+        nV = self.nV
+        out = np.empty_like(a)
+        out[:nV] = self._rotate_V(a[:nV], math.cos(angle_V), math.sin(angle_V))
+        c, s = math.cos(angle_lam), math.sin(angle_lam)
+        out[nV] = c * a[nV] - s * a[nV + 1]
+        out[nV + 1] = s * a[nV] + c * a[nV + 1]
+        return out
+
+    def _perp(self, a):
+        """J a: every vector dof rotated by +90°."""
+        n = self.ns
+        return np.concatenate([-a[n:2 * n], a[:n]])
+
+    def _angular_momentum(self, xc, v) -> float:
+        n = self.ns
+        Mv = self._M @ v[: self.nV]
+        return float(xc[:n] @ Mv[n:2 * n] - xc[n:2 * n] @ Mv[:n])
+
+
+def _check_inputs(Mz, dt):
+    try:
+        Mz, dt = float(Mz), float(dt)
+    except (TypeError, ValueError):
+        raise ValueError(f"torque and step must be numbers, got {Mz!r}, {dt!r}") from None
+    if not math.isfinite(Mz):
+        raise ValueError(f"torque Mz must be finite, got {Mz!r}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"step must be finite and > 0, got {dt!r}")
+    return Mz, dt
+
+
+def _unwrap(prev: float, wrapped: float) -> float:
+    return prev + math.remainder(wrapped - prev, 2 * math.pi)

@@ -1,0 +1,84 @@
+"""Parameters of the deformable pendulum: geometry, mesh, material and scene switches.
+
+All values are SI. `PendulumParams.validate()` is the single place where a parameter set is
+checked; everything that builds a model calls it first, so a bad value fails with one clear
+`ValueError` before any mesh is generated.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+
+G_EARTH = 9.81  # [m/s^2], the tutorial's value
+
+
+@dataclass(frozen=True)
+class PendulumParams:
+    # geometry [m]; the pivot is the midpoint of the top edge of the rod, at the origin
+    r_rod: float = 0.015      # half width of the rod
+    r_hole: float = 0.03      # radius of the hole in the head
+    r_head: float = 0.06      # outer radius of the head
+    l_center: float = 0.24    # pivot to head centre
+    # mesh
+    maxh: float = 0.03        # global element size [m]
+    order: int = 2            # polynomial order of the displacement and of the curved geometry
+    # material: compressible Neo-Hookean, plane stress
+    E: float = 2.1e11         # Young's modulus [Pa]
+    nu: float = 0.3           # Poisson ratio [-]
+    rho: float = 7800.0       # density [kg/m^3]
+    thickness: float = 0.01   # out-of-plane thickness h [m]
+    # scene
+    gravity: bool = True      # with False no gravity term is assembled at all
+    follower: bool = True     # follower traction (cof(F) N) or fixed reference direction
+    g: float = G_EARTH        # gravitational acceleration [m/s^2]
+
+    def validate(self) -> "PendulumParams":
+        """Return self if every value is admissible, else raise ValueError naming the value."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool):
+                continue
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"parameter {f.name} must be a finite number, got {v!r}")
+        positive = ("r_rod", "r_hole", "r_head", "l_center", "maxh", "E", "rho", "thickness")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"parameter {name} must be > 0, got {getattr(self, name)!r}")
+        if self.g < 0:
+            raise ValueError(f"parameter g must be >= 0, got {self.g!r}")
+        if int(self.order) != self.order or self.order < 1:
+            raise ValueError(f"parameter order must be an integer >= 1, got {self.order!r}")
+        if not -1.0 < self.nu < 0.5:
+            raise ValueError(f"parameter nu must lie in (-1, 0.5), got {self.nu!r}")
+        if not self.r_hole < self.r_head:
+            raise ValueError("geometry needs r_hole < r_head")
+        if not self.r_rod < self.r_hole:
+            raise ValueError("geometry needs r_rod < r_hole (the rod ends inside the hole)")
+        if not self.r_head < self.l_center:
+            raise ValueError("geometry needs r_head < l_center (the head must not reach the pivot)")
+        if self.maxh > self.l_center:
+            raise ValueError(f"maxh {self.maxh!r} is larger than the pendulum")
+        return self
+
+    def with_(self, **changes) -> "PendulumParams":
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    # derived material constants
+    @property
+    def lame(self) -> tuple[float, float]:
+        """Plane-stress Lamé parameters (λ*, μ) [Pa]: σ_zz = 0 gives λ* = Eν/(1−ν²)."""
+        lam = self.E * self.nu / (1.0 - self.nu ** 2)
+        mu = self.E / (2.0 * (1.0 + self.nu))
+        return lam, mu
+
+    @property
+    def rho_area(self) -> float:
+        """Mass per unit area ρ·h [kg/m^2]."""
+        return self.rho * self.thickness
+
+    @property
+    def g_eff(self) -> float:
+        return self.g if self.gravity else 0.0
