@@ -1,0 +1,280 @@
+"""FMI 2.0 co-simulation slave (pythonfmu 0.7.0): the FMI face of `fidelity.make_model`.
+
+Deliberately thin: parameters are collected, the model is built once in
+exit_initialization_mode (when parameters are final), each doStep is one `model.advance`.
+
+How pythonfmu 0.7.0 maps Python to FMI statuses (read from its export library, see docs/fmu.md):
+an exception escaping any slave method becomes fmi2Fatal; `do_step` returning False becomes
+fmi2Discard; the return values of exit_initialization_mode, _set_fmu_state and the setters are
+ignored (always fmi2OK). Therefore nothing here lets an exception escape: user errors are logged
+through the FMI logger (status Error/Discard, '%' escaped) and the step is refused.
+"""
+from __future__ import annotations
+
+import json
+import math
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu import Integer, Real, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from fmu_pendulum import fidelity
+from fmu_pendulum.fem import COMPOSITIONS, NewtonFailure, SolverOptions
+from fmu_pendulum.params import PendulumParams
+
+STATE_FORMAT = "FEMPendulum-state-1"
+
+_P = PendulumParams()
+# name: (type, default, unit, description); all fixed parameters, final at exitInitializationMode
+PARAMETERS = {
+    "fidelity": (String, fidelity.DEFAULT_FIDELITY, None, "model fidelity: full | rigid"),
+    "scheme": (String, fidelity.DEFAULT_SCHEME, None,
+               "time integrator of the full model: em2 | yoshida4 | suzuki4"),
+    "dt_max": (Real, fidelity.DEFAULT_DT_MAX, "s", "largest internal step"),
+    "theta0": (Real, 0.0, "rad", "initial angle (0 = hanging down)"),
+    "omega0": (Real, 0.0, "rad/s", "initial angular velocity"),
+    "gravity": (Boolean, _P.gravity, None, "gravity on"),
+    "follower": (Boolean, _P.follower, None, "torque applied as follower traction"),
+    "g": (Real, _P.g, "m/s2", "gravitational acceleration"),
+    "maxh": (Real, _P.maxh, "m", "global mesh size"),
+    "order": (Integer, _P.order, None, "polynomial order of the finite elements"),
+    "E": (Real, _P.E, "Pa", "Young's modulus"),
+    "nu": (Real, _P.nu, None, "Poisson ratio, in (-1, 0.5)"),
+    "rho": (Real, _P.rho, "kg/m3", "density"),
+    "thickness": (Real, _P.thickness, "m", "out-of-plane thickness"),
+    "r_rod": (Real, _P.r_rod, "m", "half width of the rod"),
+    "r_hole": (Real, _P.r_hole, "m", "radius of the hole in the head"),
+    "r_head": (Real, _P.r_head, "m", "outer radius of the head"),
+    "l_center": (Real, _P.l_center, "m", "pivot to head centre"),
+}
+GEOMETRY_MATERIAL = ("gravity", "follower", "g", "maxh", "order", "E", "nu", "rho", "thickness",
+                     "r_rod", "r_hole", "r_head", "l_center")
+# lazy outputs: computed on the first read after a state change, nothing otherwise
+LAZY = {
+    "alpha": ("rad/s2", "angular acceleration at the held torque",
+              lambda m: m.alpha),
+    "energy": ("J", "kinetic + strain + gravity energy",
+               lambda m: m.energy()["total"]),
+    "sigma_vm_max": ("Pa", "largest von Mises stress (NaN for the rigid fidelity)",
+                     lambda m: m.max_von_mises()),
+}
+# unit name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
+UNITS = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
+         "N.m": {"kg": 1, "m": 2, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
+         "Pa": {"kg": 1, "m": -1, "s": -2}, "s": {"s": 1}, "m": {"m": 1},
+         "m/s2": {"m": 1, "s": -2}, "kg/m3": {"kg": 1, "m": -3}}
+
+
+def escape(msg: str) -> str:
+    """C hosts pass FMI log messages through printf: a literal '%' must be '%%'."""
+    return str(msg).replace("%", "%%")
+
+
+class FEMPendulum(Fmi2Slave):
+    author = "fem-pendulum-fmu"
+    description = ("Deformable 2D steel pendulum (nonlinear FEM, NGSolve) driven by a hinge "
+                   "torque Mz; outputs the rigid-proxy angle and angular velocity")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.01)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.par = {name: spec[1] for name, spec in PARAMETERS.items()}
+        self.Mz = 0.0
+        self.time = 0.0
+        self.model = None        # built in exit_initialization_mode
+        self.init_error = None   # why the model could not be built
+        self._version = 0        # bumped on every state change; keys the lazy-output cache
+        self._cache = {}
+        self._units = {"Mz": "N.m", "theta": "rad", "omega": "rad/s"}
+
+        self.register_variable(Real("Mz", causality=Fmi2Causality.input,
+                                    variability=Fmi2Variability.continuous,
+                                    description="drive torque at the hinge, held over the step",
+                                    getter=lambda: self.Mz, setter=self._set_Mz))
+        self.register_variable(Real("theta", causality=Fmi2Causality.output,
+                                    variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact,
+                                    description="rotation angle (best-fit rigid proxy, unwrapped)",
+                                    getter=lambda: self._read("theta")))
+        self.register_variable(Real("omega", causality=Fmi2Causality.output,
+                                    variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact,
+                                    description="angular velocity (angular momentum / inertia)",
+                                    getter=lambda: self._read("omega")))
+        for name, (unit, desc, _) in LAZY.items():
+            self._units[name] = unit
+            self.register_variable(Real(name, causality=Fmi2Causality.output,
+                                        variability=Fmi2Variability.continuous,
+                                        initial=Fmi2Initial.calculated, description=desc,
+                                        getter=lambda n=name: self._lazy(n)))
+        for name, (kind, _, unit, desc) in PARAMETERS.items():
+            if unit:
+                self._units[name] = unit
+            self.register_variable(kind(name, causality=Fmi2Causality.parameter,
+                                        variability=Fmi2Variability.fixed, description=desc,
+                                        getter=lambda n=name: self.par[n],
+                                        setter=lambda v, n=name: self._set_parameter(n, v)))
+
+    # ------------------------------------------------------------------ logging
+    def _log(self, msg: str, status: Fmi2Status):
+        self.log(escape(msg), status)
+
+    # ------------------------------------------------------------------ variables
+    def _set_Mz(self, value):
+        self.Mz = float(value)  # checked at doStep, where a non-OK status can be returned
+
+    def _set_parameter(self, name, value):
+        if self.model is not None:
+            self._log(f"parameter {name} is fixed after initialization; "
+                      f"set to {value!r} ignored", Fmi2Status.error)
+            return
+        self.par[name] = value
+
+    def _read(self, name):
+        if self.model is None:
+            return self.par[name + "0"]  # theta0/omega0: the exact initial values
+        return getattr(self.model, name)
+
+    def _lazy(self, name):
+        if self.model is None:
+            return math.nan
+        key = (self._version, name)
+        if key not in self._cache:
+            try:
+                value = float(LAZY[name][2](self.model))
+            except Exception as e:  # an output must never take the FMU down
+                self._log(f"could not compute {name}: {e}", Fmi2Status.warning)
+                value = math.nan
+            self._cache = {k: v for k, v in self._cache.items() if k[0] == self._version}
+            self._cache[key] = value
+        return self._cache[key]
+
+    def _changed(self):
+        self._version += 1
+        self._cache = {}
+
+    # ------------------------------------------------------------------ lifecycle
+    def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            self.model = self._build(self.par)
+            self.init_error = None
+        except Exception as e:
+            self.model = None
+            self.init_error = f"{type(e).__name__}: {e}" if not isinstance(e, ValueError) else str(e)
+            self._log(f"initialization failed, invalid parameters: {self.init_error}",
+                      Fmi2Status.error)
+        self._changed()
+
+    @staticmethod
+    def _build(par: dict):
+        """Model for the parameter dict; ValueError with a clear message for a bad value."""
+        dt_max = float(par["dt_max"])
+        if not (math.isfinite(dt_max) and dt_max > 0):
+            raise ValueError(f"parameter dt_max must be finite and > 0, got {dt_max!r}")
+        if par["scheme"] not in COMPOSITIONS:
+            raise ValueError(f"parameter scheme must be one of {sorted(COMPOSITIONS)}, "
+                             f"got {par['scheme']!r}")
+        if par["fidelity"] not in fidelity.FIDELITIES:
+            raise ValueError(f"parameter fidelity must be one of {sorted(fidelity.FIDELITIES)}, "
+                             f"got {par['fidelity']!r}")
+        for name in ("theta0", "omega0"):
+            if not math.isfinite(float(par[name])):
+                raise ValueError(f"parameter {name} must be finite, got {par[name]!r}")
+        params = PendulumParams(**{k: par[k] for k in GEOMETRY_MATERIAL}).validate()
+        return fidelity.make_model(par["fidelity"], params, float(par["theta0"]),
+                                   float(par["omega0"]), SolverOptions(scheme=par["scheme"]))
+
+    def do_step(self, current_time, step_size):
+        if self.model is None:
+            self._log("doStep refused: the model is not initialized"
+                      + (f" ({self.init_error})" if self.init_error else ""), Fmi2Status.error)
+            return False
+        if not (math.isfinite(step_size) and step_size > 0):
+            self._log(f"doStep refused: step size must be finite and > 0, got {step_size!r}; "
+                      "state unchanged", Fmi2Status.discard)
+            return False
+        if not (math.isfinite(current_time)
+                and abs(current_time - self.time) <= 1e-9 * max(1.0, abs(self.time))):
+            self._log(f"doStep refused: communication point {current_time!r} does not match "
+                      f"the FMU time {self.time!r}; state unchanged", Fmi2Status.discard)
+            return False
+        if not math.isfinite(self.Mz):
+            self._log(f"doStep refused: input Mz must be finite, got {self.Mz!r}; "
+                      "state unchanged", Fmi2Status.discard)
+            return False
+        start = self.model.get_state()
+        try:
+            self.model.advance(self.Mz, step_size, float(self.par["dt_max"]))
+        except Exception as e:
+            self.model.set_state(start)  # advance is atomic already; this guards the unexpected
+            kind = "Newton failure" if isinstance(e, NewtonFailure) else type(e).__name__
+            self._log(f"doStep discarded at t = {self.time!r}, H = {step_size!r} ({kind}: {e}); "
+                      "state restored to the start of the step", Fmi2Status.discard)
+            return False
+        self.time = current_time + step_size
+        self._changed()
+        return True
+
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self):
+        return {"format": STATE_FORMAT, "par": dict(self.par), "time": self.time, "Mz": self.Mz,
+                "init_error": self.init_error,
+                "model": None if self.model is None else self.model.get_state()}
+
+    def _set_fmu_state(self, state):
+        try:
+            if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+                reason = state.get("error") if isinstance(state, dict) else None
+                raise ValueError(reason or "not a state of this FMU")
+            model = self.model
+            if state["model"] is None:
+                model = None
+            elif model is None or state["par"] != self.par:
+                model = self._build(state["par"])  # parameters are part of the state
+            if model is not None:
+                model.set_state(state["model"])
+        except Exception as e:
+            self._log(f"setFMUstate failed, state unchanged: {e}", Fmi2Status.error)
+            return
+        self.model, self.par = model, dict(state["par"])
+        self.time, self.Mz, self.init_error = state["time"], state["Mz"], state["init_error"]
+        self._changed()
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        doc = dict(state, model=fidelity.encode_state(state["model"]))
+        return json.dumps(doc).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        try:
+            doc = json.loads(data.decode("utf-8"))
+            doc["model"] = fidelity.decode_state(doc["model"])
+            return doc
+        except Exception as e:  # reported by _set_fmu_state, which can log
+            return {"format": "invalid", "error": f"cannot deserialize FMU state: {e}"}
+
+    # ------------------------------------------------------------------ modelDescription
+    def to_xml(self, model_options=dict()) -> Element:
+        """pythonfmu's XML plus units and the InitialUnknowns of the calculated outputs."""
+        root = super().to_xml(model_options)
+        variables = root.find("ModelVariables")
+        for sv in variables.findall("ScalarVariable"):
+            unit = self._units.get(sv.get("name"))
+            if unit is not None:
+                sv.find("Real").set("unit", unit)
+        units = Element("UnitDefinitions")
+        for name in sorted(set(self._units.values())):
+            SubElement(SubElement(units, "Unit", name=name), "BaseUnit",
+                       {k: str(v) for k, v in UNITS[name].items()})
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        structure = root.find("ModelStructure")
+        initial = SubElement(structure, "InitialUnknowns")
+        for i, sv in enumerate(variables.findall("ScalarVariable")):
+            if sv.get("causality") == "output" and sv.get("initial") == "calculated":
+                SubElement(initial, "Unknown", index=str(i + 1))
+        return root

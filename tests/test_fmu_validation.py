@@ -1,0 +1,75 @@
+"""The built FMU is a valid FMI 2.0 co-simulation FMU holding the package and nothing else."""
+import zipfile
+
+from fmu_helpers import built_fmu, run_fmu
+
+
+def test_validate_fmu_reports_no_problems():
+    res = run_fmu("""
+        from fmpy.validation import validate_fmu
+        result["problems"] = validate_fmu(FMU)
+    """)
+    assert res["problems"] == []
+
+
+def test_model_description_declares_interface_and_capabilities():
+    res = run_fmu("""
+        md = fmpy.read_model_description(FMU)
+        cs = md.coSimulation
+        result["caps"] = [cs.modelIdentifier, cs.canHandleVariableCommunicationStepSize,
+                          cs.canGetAndSetFMUstate, cs.canSerializeFMUstate]
+        result["vars"] = {v.name: [v.causality, v.variability, v.initial, v.type, v.unit, v.start]
+                          for v in md.modelVariables}
+    """)
+    assert res["caps"] == ["FEMPendulum", True, True, True]
+    v = res["vars"]
+    assert v["Mz"][:2] == ["input", "continuous"] and v["Mz"][4:] == ["N.m", "0"]
+    assert v["theta"][:5] == ["output", "continuous", "exact", "Real", "rad"]
+    assert v["omega"][:5] == ["output", "continuous", "exact", "Real", "rad/s"]
+    for name, unit in (("alpha", "rad/s2"), ("energy", "J"), ("sigma_vm_max", "Pa")):
+        assert v[name][:5] == ["output", "continuous", "calculated", "Real", unit]
+    for name, unit in (("theta0", "rad"), ("omega0", "rad/s"), ("maxh", "m"), ("dt_max", "s"),
+                       ("E", "Pa"), ("rho", "kg/m3"), ("thickness", "m"), ("r_rod", "m"),
+                       ("r_hole", "m"), ("r_head", "m"), ("l_center", "m")):
+        assert v[name][:2] == ["parameter", "fixed"] and v[name][3:5] == ["Real", unit], name
+    assert v["nu"][3] == "Real"
+    assert v["gravity"][3:] == ["Boolean", None, "true"]
+    assert v["follower"][3:] == ["Boolean", None, "true"]
+    assert v["order"][3] == "Integer"
+    assert v["scheme"][3:] == ["String", None, "yoshida4"]
+    assert v["fidelity"][3:] == ["String", None, "full"]
+    assert v["dt_max"][5] == "0.01"
+
+
+def test_archive_holds_only_the_package_pythonfmu_and_binaries():
+    with zipfile.ZipFile(built_fmu()) as z:
+        names = z.namelist()
+    assert "resources/fmu_slave.py" in names
+    assert "resources/fmu_pendulum/fem.py" in names
+    assert "resources/fmu_pendulum/fidelity.py" in names
+    allowed = ("resources/fmu_pendulum/", "resources/pythonfmu/", "binaries/")
+    extra = [n for n in names if not n.startswith(allowed)
+             and n not in ("modelDescription.xml", "resources/slavemodule.txt",
+                           "resources/fmu_slave.py")]
+    assert extra == []
+    assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
+    assert not [n for n in names if n.startswith("resources/") and not n.endswith((".py", ".txt"))]
+
+
+def test_fresh_process_runs_the_packaged_copy():
+    """One step in a fresh process; the model modules come from the FMU's resources."""
+    res = run_fmu("""
+        import os
+        fmu = Instance(FMU)
+        result["init"] = fmu.init(maxh=0.06, gravity=False)
+        result["step"] = fmu.step(0.01, Mz=0.2)
+        result["theta"] = fmu.get("theta")
+        import fmu_pendulum, fmu_slave
+        result["files"] = [fmu_pendulum.__file__, fmu_slave.__file__]
+        result["unzip"] = str(fmu.fmu.unzipDirectory)
+        fmu.free()
+    """)
+    assert res["init"] == 0 and res["step"] == 0
+    assert res["theta"] > 0
+    for f in res["files"]:
+        assert f.startswith(res["unzip"]), f
