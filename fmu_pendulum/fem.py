@@ -219,8 +219,12 @@ class FEMPendulum:
         self._X = gX.vec.FV().NumPy().copy()
         # external loads that do not depend on the state
         self._f_grav = assemble(-p.rho_area * p.g * w[1], dx) if p.gravity else None
+        self.terms = ("elastic", "inertia", "hinge",
+                      "follower_torque" if p.follower else "fixed_torque") \
+            + (("gravity",) if p.gravity else ())
         N = specialcf.normal(2)
-        self._f_fixed = assemble(self._weight * InnerProduct(N, w), ds(HINGE)) / self._D
+        self._f_fixed = None if p.follower else \
+            assemble(self._weight * InnerProduct(N, w), ds(HINGE)) / self._D
         # M as a scipy matrix on the V block, for the momentum/energy dot products
         import scipy.sparse as sp
         rows, cols, vals = self._mass.mat.COO()
@@ -369,7 +373,7 @@ class FEMPendulum:
         c = 2.0 / dt ** 2
 
         # predictor: rigid rotation of the last configuration about the pivot
-        dth = self.omega * dt + 0.5 * self.rigid.alpha(st.theta, Mz) * dt * dt
+        dth = self._rigid_increment(st.theta, self.omega, Mz, dt)
         xo = self._X + uo[:nV]
         u[:nV] = self._rotate_V(xo, math.cos(dth), math.sin(dth)) - self._X
         u[nV:] = uo[nV:]
@@ -380,10 +384,15 @@ class FEMPendulum:
         r = self._tmp
         for it in range(1, opt.max_iter + 1):
             self._a_int.Apply(self.gf.vec, r)
+            rn = r.FV().NumPy()
+            xc = self._X + u[:nV]
+            Mx = self._M @ xc
+            # slope of the residual along the rigid rotation: inertia c·I plus the geometric
+            # stiffness of the current stress, ½∫h tr(S C) ≈ ½ f_int·x (virial of f_int)
+            rot_slope = c * float(xc @ Mx) + 0.5 * float(rn[:nV] @ xc)
             if torque_on:
                 self._a_follow.Apply(self.gf.vec, self._tmp2)
                 r.data += self._tmp2
-            rn = r.FV().NumPy()
             rn[:nV] += c * (self._M @ u[:nV] - Mv)
             rn -= f_const
             if full:
@@ -405,7 +414,13 @@ class FEMPendulum:
                 dun = self._rotate_X(self._tmp2.FV().NumPy(), th_new, th_mid)
             if not np.all(np.isfinite(dun)):
                 raise NewtonFailure("non-finite Newton update")
-            u -= dun
+            if full:
+                sigma = 1.0
+            else:
+                # the rotated reference tangent sees the slope c·I/cos(Δθ/2) along the rotation
+                half = 0.5 * (th_new - st.theta)
+                sigma = c * float(xc @ Mx) / (math.cos(half) * rot_slope)
+            self._apply_update(u, dun, sigma)
             self.stats["newton_iterations"] += 1
             err = float(np.max(np.abs(dun[:nV])))
             if self._trace is not None:
@@ -436,6 +451,37 @@ class FEMPendulum:
         self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work)
 
     # ------------------------------------------------------------------ helpers
+    def _rigid_increment(self, th, om, Mz, dt) -> float:
+        """Predicted Δθ over dt: rigid Taylor series to dt⁴, mapped through the scheme's
+        rotation kinematics."""
+        rp = self.rigid
+        k = rp.mass * rp.g * rp.l_com / rp.inertia
+        s, c = math.sin(th), math.cos(th)
+        a = Mz / rp.inertia - k * s
+        j = -k * c * om
+        q = k * (s * om * om - c * a)
+        exact = dt * (om + dt * (a / 2 + dt * (j / 6 + dt * q / 24)))
+        # the midpoint rule on positions turns a rotation by ω·dt into 2·atan(ω·dt/2)
+        return 2.0 * math.atan(0.5 * exact)
+
+    def _apply_update(self, u, du, sigma=1.0):
+        """u ← u − du, with the rigid-rotation part of −du scaled by sigma and applied as an
+        exact rotation.
+
+        A linearized rotation δθ·J x stretches the body by δθ²/2, a spurious strain far larger
+        than the steel's real one that the next iteration would have to undo; rotating exactly
+        removes it, so the iteration only has to resolve the elastic part.
+        """
+        nV = self.nV
+        xc = self._X + u[:nV]
+        d = -du[:nV]
+        Mx = self._M @ xc
+        n = self.ns
+        dth = float(Mx[:n] @ d[n:2 * n] - Mx[n:2 * n] @ d[:n]) / float(xc @ Mx)
+        u[:nV] = self._rotate_V(xc, math.cos(sigma * dth), math.sin(sigma * dth)) - self._X \
+            + (d - dth * self._perp(xc))
+        u[nV:] -= du[nV:]
+
     def _proxy_angle(self, u) -> float:
         uV = u[: self.nV]
         return math.atan2(float(self._s_vec @ uV), self._c0 + float(self._c_vec @ uV))

@@ -1,0 +1,43 @@
+"""Issue 2, acceptance 4: follower vs fixed-direction drive traction at large angle.
+
+The fixed traction p0·ω·N keeps its reference direction, so on a body turned by θ its moment is
+M·cos θ: it vanishes at 90° and brakes beyond (the tutorial's observation). The follower traction
+p0·ω·cof(F)·N turns with the hinge edge and keeps the full moment M.
+"""
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from fmu_pendulum import FEMPendulum, PendulumParams
+from fmu_pendulum.scenes import SCENES, rigid_reference, run_scene
+
+from fem_helpers import COARSE
+
+M = 0.2
+
+
+def _run(follower, t_end=1.3):
+    m = FEMPendulum(PendulumParams(gravity=False, follower=follower, maxh=COARSE))
+    t, th, om = run_scene(m, SCENES["torque"], 0.01, t_end)
+    return m, t, th, om
+
+
+def test_follower_tracks_rigid_and_fixed_load_loses_torque():
+    mf, t, th_f, om_f = _run(True)
+    _, _, th_x, om_x = _run(False)
+    th_r, _ = rigid_reference(mf.rigid, SCENES["torque"], t)
+    assert np.max(np.abs(th_f - th_r)) < 1e-4  # measured 4e-6 (yoshida4, dt 0.01)
+
+    # the fixed load follows I θ'' = M cos θ instead
+    inertia = mf.rigid.inertia
+    sol = solve_ivp(lambda _, y: (y[1], M * np.cos(y[0]) / inertia), (0, t[-1]), (0.0, 0.0),
+                    t_eval=t, rtol=1e-11, atol=1e-12)
+    assert np.max(np.abs(th_x - sol.y[0])) < 1e-4
+
+    # below 90° the two nearly coincide, past 90° the fixed load brakes the pendulum
+    early = th_f < 0.3
+    assert np.max(np.abs(th_f[early] - th_x[early])) < 5e-3
+    k90 = np.argmax(th_x > np.pi / 2)
+    assert k90 > 0
+    assert np.all(np.diff(om_x[k90 + 1:]) < 0)   # decelerating after passing 90°
+    assert np.all(np.diff(om_f) > 0)             # the follower keeps accelerating
+    assert th_f[-1] - th_x[-1] > 0.5
