@@ -1,0 +1,139 @@
+"""Bad input loses nothing: non-OK status (never Fatal), a logged reason, the state unchanged.
+
+Status codes: 0 OK, 2 Discard, 3 Error, 4 Fatal. Messages are read as a C host prints them
+(through fmpy's printf logger proxy), which is why '%' must arrive escaped.
+"""
+import json
+import math
+
+from fmu_helpers import run_fmu
+
+
+def test_bad_steps_are_discarded_logged_and_lose_nothing():
+    res = run_fmu("""
+        ref = Instance(FMU, "ref"); assert ref.init(maxh=0.06) == 0
+        ref_traj = ref.run(0.2, 0.01, 3); ref.free()
+
+        fmu = Instance(FMU); assert fmu.init(maxh=0.06)  == 0
+        good = fmu.run(0.2, 0.01, 2)
+        before = fmu.get("theta", "omega", "energy")
+        cases = {"Mz nan": dict(h=0.01, Mz=math.nan), "Mz inf": dict(h=0.01, Mz=-math.inf),
+                 "h zero": dict(h=0.0, Mz=0.2), "h negative": dict(h=-0.01, Mz=0.2),
+                 "h nan": dict(h=math.nan, Mz=0.2), "h inf": dict(h=math.inf, Mz=0.2),
+                 "t ahead": dict(h=0.01, Mz=0.2, t=fmu.t + 0.005),
+                 "t behind": dict(h=0.01, Mz=0.2, t=0.0),
+                 "t nan": dict(h=0.01, Mz=0.2, t=math.nan)}
+        out = {}
+        for name, kw in cases.items():
+            n = len(fmu.log)
+            st = fmu.step(**kw)
+            out[name] = [st, [m for s, m in fmu.log[n:]], fmu.get("theta", "omega", "energy")]
+        result["cases"] = out
+        result["before"] = before
+        good += fmu.run(0.2, 0.01, 1)  # a valid step continues as if nothing happened
+        result["continued"] = good == ref_traj
+        fmu.free()
+    """)
+    for name, (status, msgs, state) in res["cases"].items():
+        assert status == 2, name  # fmi2Discard
+        assert len(msgs) == 1 and msgs[0].startswith("doStep refused"), (name, msgs)
+        assert "state unchanged" in msgs[0]
+        assert state == res["before"], name  # bit for bit, lazy outputs included
+    assert "Mz must be finite, got nan" in res["cases"]["Mz nan"][1][0]
+    assert "step size must be finite and > 0, got 0.0" in res["cases"]["h zero"][1][0]
+    assert "communication point 0.025 does not match the FMU time 0.02" in \
+        res["cases"]["t ahead"][1][0]
+    assert res["continued"] is True
+
+
+def test_newton_failure_is_discarded_with_the_state_restored():
+    """1e4 N m over one 0.1 s step turns the body by ~100 rad: Newton diverges even after six
+    halvings (measured), so the step must come back as Discard with the start state."""
+    res = run_fmu("""
+        ref = Instance(FMU, "ref"); assert ref.init(maxh=0.06, dt_max=0.1) == 0
+        ref_traj = ref.run(0.2, 0.01, 2); ref.free()
+        fmu = Instance(FMU); assert fmu.init(maxh=0.06, dt_max=0.1) == 0
+        traj = fmu.run(0.2, 0.01, 1)
+        before = fmu.get("theta", "omega")
+        n = len(fmu.log)
+        result["status"] = fmu.step(0.1, Mz=1e4)
+        result["msgs"] = [m for s, m in fmu.log[n:]]
+        result["same"] = fmu.get("theta", "omega") == before
+        traj += fmu.run(0.2, 0.01, 1)
+        result["continued"] = traj == ref_traj
+        fmu.free()
+    """)
+    assert res["status"] == 2
+    assert len(res["msgs"]) == 1 and "Newton failure" in res["msgs"][0]
+    assert "state restored to the start of the step" in res["msgs"][0]
+    assert res["same"] is True and res["continued"] is True
+
+
+BAD_PARAMETERS = [
+    (dict(maxh=0.0), "maxh must be > 0"),
+    (dict(maxh=-0.01), "maxh must be > 0"),
+    (dict(order=0), "order must be an integer >= 1"),
+    (dict(dt_max=0.0), "dt_max must be finite and > 0"),
+    (dict(dt_max=-1.0), "dt_max must be finite and > 0"),
+    (dict(nu=0.5), "nu must lie in (-1, 0.5)"),
+    (dict(nu=-1.0), "nu must lie in (-1, 0.5)"),
+    (dict(E=-2e11), "E must be > 0"),
+    (dict(rho=math.nan), "rho must be a finite number"),
+    (dict(r_hole=0.07), "r_hole < r_head"),
+    (dict(theta0=math.inf), "theta0 must be finite"),
+    (dict(scheme="rk4"), "scheme must be one of ['em2', 'suzuki4', 'yoshida4'], got 'rk4'"),
+    (dict(fidelity="bogus"), "fidelity must be one of"),
+]
+
+
+def test_invalid_parameters_fail_initialization_with_a_clear_message():
+    res = run_fmu(f"""
+        out = []
+        for params, _ in json.loads({json.dumps(BAD_PARAMETERS)!r}):
+            fmu = Instance(FMU)
+            n0 = len(fmu.log)
+            exit_status = fmu.init(**dict(params, maxh=params.get("maxh", 0.06)))
+            init_log = fmu.log[n0:]
+            n1 = len(fmu.log)
+            step_status = fmu.step(0.01, Mz=0.1)
+            out.append([exit_status, init_log, step_status, fmu.log[n1:], fmu.get("theta")])
+            fmu.free()
+        result["out"] = out
+    """)
+    for (params, expected), (exit_st, init_log, step_st, step_log, theta) in zip(
+            BAD_PARAMETERS, res["out"]):
+        # pythonfmu 0.7.0 ignores exit_initialization_mode's return value and turns any
+        # exception into fmi2Fatal, so the failure is reported as an Error-status log message
+        # and every later doStep is refused (non-OK) instead
+        assert exit_st in (0, 3), params
+        assert len(init_log) == 1 and init_log[0][0] == 3, (params, init_log)
+        assert init_log[0][1].startswith("initialization failed, invalid parameters:"), params
+        assert expected in init_log[0][1], (params, init_log)
+        assert "Traceback" not in init_log[0][1]
+        assert step_st in (2, 3), params
+        assert "not initialized" in step_log[0][1] and expected in step_log[0][1]
+
+
+def test_percent_in_a_message_reaches_a_c_host_unmangled():
+    res = run_fmu("""
+        fmu = Instance(FMU)
+        fmu.init(maxh=0.06, fidelity="50%d%s%n")
+        result["log"] = fmu.log
+        fmu.free()
+    """)
+    assert "got '50%d%s%n'" in res["log"][0][1]
+
+
+def test_parameters_are_fixed_after_initialization():
+    res = run_fmu("""
+        fmu = Instance(FMU); assert fmu.init(maxh=0.06) == 0
+        fmu.set(maxh=0.01, fidelity="rigid")
+        result["values"] = fmu.get("maxh", "fidelity")
+        result["log"] = fmu.log
+        result["step"] = fmu.step(0.01, Mz=0.1)
+        fmu.free()
+    """)
+    assert res["values"] == [0.06, "full"]
+    assert [s for s, _ in res["log"]] == [3, 3]
+    assert "parameter maxh is fixed after initialization" in res["log"][0][1]
+    assert res["step"] == 0

@@ -1,0 +1,159 @@
+"""FMU step API through fmpy in a fresh process: lifecycle, physics, reset, instances, memory.
+
+All runs use maxh=0.06: the rigid reference is integrated over the same mesh (m, I, ℓ of the
+discretized body), so the comparison checks the FMU's dynamics and plumbing, not the mesh
+convergence of the core model, and the coarse mesh keeps each step at a few milliseconds.
+"""
+import numpy as np
+
+from fmu_helpers import run_fmu
+
+COARSE = dict(maxh=0.06)
+
+
+def test_lifecycle_outputs_before_and_after_initialization():
+    res = run_fmu("""
+        fmu = Instance(FMU)
+        result["start"] = fmu.get("theta", "omega", "dt_max", "scheme", "fidelity", "order")
+        fmu.fmu.setupExperiment(startTime=0.0)
+        fmu.fmu.enterInitializationMode()
+        fmu.set(maxh=0.06, theta0=0.3, omega0=-0.5)
+        result["in_init"] = fmu.get("theta", "omega")
+        fmu.fmu.exitInitializationMode()
+        result["after_init"] = fmu.get("theta", "omega", "alpha", "energy", "sigma_vm_max")
+        result["steps"] = [fmu.step(0.01, Mz=0.0) for _ in range(3)]
+        result["after_steps"] = fmu.get("theta", "omega", "alpha", "energy", "sigma_vm_max")
+        result["reread"] = fmu.get("energy", "sigma_vm_max")
+        result["errors"] = fmu.errors()
+        fmu.free()
+    """)
+    assert res["start"] == [0.0, 0.0, 0.01, "yoshida4", "full", 2]
+    assert res["in_init"] == [0.3, -0.5]  # initial=exact: the parameters' values
+    th, om, al, en, vm = res["after_init"]
+    assert abs(th - 0.3) < 1e-12 and abs(om + 0.5) < 1e-12
+    assert al < 0  # gravity pulls a pendulum at θ = 0.3 back
+    assert np.isfinite(en) and vm >= 0
+    assert res["steps"] == [0, 0, 0] and res["errors"] == []
+    th2, om2, al2, en2, vm2 = res["after_steps"]
+    assert th2 < th and om2 < om  # swinging down towards θ = 0 and speeding up
+    assert abs(en2 - en) < 1e-6 * abs(en)  # energy-momentum scheme, no torque: conserved
+    assert vm2 > 0
+    assert res["reread"] == [en2, vm2]  # cached per time point: identical on re-read
+
+
+def test_constant_torque_matches_rigid_reference():
+    """Mz = 0.2 N m with gravity for 0.3 s vs the rigid ODE of the same mesh.
+
+    Measured |θ_full − θ_rigid| at maxh=0.06: 4.5e-8 rad after 0.1 s (elastic correction plus
+    the 4th-order time error 5.6e-8 of dt=0.01); the tolerance 2e-6 rad leaves room for the
+    growth over 0.3 s and is still 1e-4 of the motion (θ ≈ 0.09 rad).
+    """
+    res = run_fmu("""
+        fmu = Instance(FMU)
+        assert fmu.init(maxh=0.06) == 0
+        result["traj"] = fmu.run(0.2, 0.01, 30)
+        fmu.free()
+    """)
+    from fmu_pendulum import PendulumParams
+    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.rigid import RigidProperties, simulate
+
+    p = PendulumParams(**COARSE)
+    props = RigidProperties.from_mesh(make_mesh(p), p)
+    t = np.arange(31) * 0.01
+    th, om = simulate(props, 0.0, 0.0, lambda _: 0.2, t)
+    traj = np.array(res["traj"])
+    assert th[-1] > 0.05
+    np.testing.assert_allclose(traj[:, 0], th[1:], atol=2e-6, rtol=0)
+    np.testing.assert_allclose(traj[:, 1], om[1:], atol=2e-5, rtol=0)
+
+
+def test_rigid_fidelity_matches_rigid_reference():
+    res = run_fmu("""
+        fmu = Instance(FMU)
+        assert fmu.init(maxh=0.06, fidelity="rigid", theta0=1.0) == 0
+        result["traj"] = fmu.run(0.0, 0.05, 10)
+        result["lazy"] = fmu.get("alpha", "energy", "sigma_vm_max")
+        fmu.free()
+    """)
+    from fmu_pendulum import PendulumParams
+    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.rigid import RigidProperties, simulate
+
+    p = PendulumParams(**COARSE)
+    props = RigidProperties.from_mesh(make_mesh(p), p)
+    th, om = simulate(props, 1.0, 0.0, lambda _: 0.0, np.arange(11) * 0.05)
+    traj = np.array(res["traj"])
+    np.testing.assert_allclose(traj[:, 0], th[1:], atol=1e-10, rtol=0)
+    alpha, energy, vm = res["lazy"]
+    assert abs(alpha - props.alpha(th[-1], 0.0)) < 1e-8
+    assert abs(energy - props.energy(1.0, 0.0)) < 1e-9 * abs(energy)  # conserved swing
+    assert vm is None or np.isnan(vm)  # a rigid body has no stress: NaN (JSON null)
+
+
+def test_reset_returns_to_the_initial_state():
+    res = run_fmu("""
+        fmu = Instance(FMU)
+        assert fmu.init(maxh=0.06, theta0=0.2) == 0
+        first = fmu.run(0.1, 0.01, 5)
+        fmu.fmu.reset()
+        result["after_reset"] = fmu.get("theta", "maxh")  # back to defaults: not initialized
+        assert fmu.init(maxh=0.06, theta0=0.2) == 0
+        second = fmu.run(0.1, 0.01, 5)
+        result["same"] = first == second
+        result["errors"] = fmu.errors()
+        fmu.free()
+    """)
+    assert res["after_reset"] == [0.0, 0.03]
+    assert res["same"] is True  # bit for bit
+    assert res["errors"] == []
+
+
+def test_two_instances_in_one_process_are_independent():
+    res = run_fmu("""
+        a = Instance(FMU, "a"); b = Instance(FMU, "b")
+        assert a.init(maxh=0.06) == 0
+        assert b.init(maxh=0.06, gravity=False, fidelity="full", theta0=0.5) == 0
+        ta, tb = [], []
+        for k in range(4):  # interleaved, different inputs
+            assert a.step(0.01, Mz=0.2) == 0
+            assert b.step(0.01, Mz=-0.1) == 0
+            ta.append(a.get("theta", "omega")); tb.append(b.get("theta", "omega"))
+        a.free(); b.free()
+        sa = Instance(FMU, "sa"); assert sa.init(maxh=0.06) == 0
+        ra = sa.run(0.2, 0.01, 4); sa.free()
+        sb = Instance(FMU, "sb"); assert sb.init(maxh=0.06, gravity=False, theta0=0.5) == 0
+        rb = sb.run(-0.1, 0.01, 4); sb.free()
+        result["same"] = [ta == ra, tb == rb]
+        result["differ"] = ta != tb
+    """)
+    assert res["same"] == [True, True]
+    assert res["differ"] is True
+
+
+def test_instantiate_free_loop_does_not_leak():
+    """20 instantiate/initialize/step/free cycles; resident memory must level off.
+
+    Measured here: 180 MB after the first cycle (interpreter, ngsolve), +9 MB from cycle 5 to
+    20 (allocator arenas, levelling off: the last 6 cycles +0.0 MB). The bounds (20 MB over 15
+    cycles, 5 MB over the last 5) catch any steady leak of 1 MB per cycle or more.
+    """
+    res = run_fmu("""
+        def rss_mb():
+            with open("/proc/self/status") as f:
+                for line in f:
+                    if line.startswith("VmRSS"):
+                        return int(line.split()[1]) / 1024
+        rss = []
+        for k in range(20):
+            f = Instance(FMU, f"loop{k}")
+            assert f.init(maxh=0.06, fidelity="full" if k % 2 else "rigid") == 0
+            assert f.step(0.01, Mz=0.1) == 0
+            f.free()
+            rss.append(rss_mb())
+        result["rss"] = rss
+    """)
+    rss = res["rss"]
+    print("RSS [MB] per cycle:", [round(r, 1) for r in rss])
+    assert rss[-1] - rss[4] < 20.0
+    assert rss[-1] - rss[-6] < 5.0
