@@ -1,0 +1,113 @@
+"""Elastic shape functions of the floating-frame reduced model, computed once from the NGSolve matrices.
+
+The body frame is the *mean-axis* frame of the pinned pendulum: the elastic displacement u_e of
+the body frame satisfies
+
+    B u_e = 0          (hinge: zero mean displacement of the hinge edge, as in the full model)
+    sᵀ u_e = 0,  s = M J X   (no linearized angular momentum about the pivot: Tisserand condition)
+
+so the frame angle θ is exactly the full model's best-fit rotation proxy (uniform density makes
+the proxy's area weights mass weights) and the rigid/elastic mass coupling vanishes at q = 0.
+Both rows together are the constraint matrix C (3 × n).
+
+Basis (Craig–Bampton in spirit, for a pinned body): the lowest normal modes of (K, M) on
+{C u = 0} -- the free-hinge modes with the rigid rotation removed -- plus static correction modes
+with inertia relief, u = K⁺ (f − s α) on {C u = 0}, one per body-frame load that the dynamics
+applies (drive-torque traction, the two body-frame gravity components, the centrifugal field,
+and for a fixed-direction drive the rotated traction). The static modes make the quasi-static
+response to those loads exact within the linear FE model; a Rayleigh–Ritz step on the joint
+span makes the basis M-orthonormal and K-diagonal, so the reduced equations are decoupled
+oscillators ΦᵀMΦ = I, ΦᵀKΦ = diag(Ω²) and the normal modes stay exact eigenvectors.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .linear import LinearOperators
+
+_DEPENDENT = 1e-10  # relative M-norm² below which a static vector is already in the span
+
+
+@dataclass(frozen=True)
+class ModalBasis:
+    Phi: np.ndarray          # (n, m) body-frame shapes, M-orthonormal, dof layout [x | y]
+    omega2: np.ndarray       # (m,) Ω² [rad²/s²], ascending within each block
+    n_normal: int            # the first n_normal columns are exact normal modes
+    frequencies: np.ndarray  # (n_normal,) natural frequencies of the normal modes [Hz]
+
+
+def perp(a: np.ndarray) -> np.ndarray:
+    """J a: every vector dof of a coefficient vector rotated by +90° (layout [x | y])."""
+    n = a.shape[0] // 2
+    return np.concatenate([-a[n:], a[:n]])
+
+
+def frame_constraints(ops: LinearOperators) -> np.ndarray:
+    """C (3, n): hinge rows B and the mean-axis row s = M J X."""
+    return np.vstack([ops.B, ops.M @ perp(ops.X)])
+
+
+class _ConstrainedSolver:
+    """Solves K u + Cᵀ μ = f, C u = 0 with one sparse LU (rows scaled to the stiffness size)."""
+
+    def __init__(self, ops: LinearOperators, C: np.ndarray):
+        self.n = ops.K.shape[0]
+        Cn = C / np.linalg.norm(C, axis=1)[:, None]
+        kappa = abs(ops.K).max()
+        Cs = sp.csr_matrix(kappa * Cn)
+        K = 0.5 * (ops.K + ops.K.T)  # assembled as non-symmetric form; symmetric up to round-off
+        self.lu = spla.splu(sp.bmat([[K, Cs.T], [Cs, None]], format="csc"))
+        self.nc = C.shape[0]
+
+    def solve(self, f: np.ndarray) -> np.ndarray:
+        f = np.atleast_2d(f.T).T
+        rhs = np.vstack([f, np.zeros((self.nc, f.shape[1]))])
+        return self.lu.solve(rhs)[: self.n]
+
+
+def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray]) -> ModalBasis:
+    """Normal modes (eigsh, shift-invert at σ = 0 on the constrained space) plus static modes.
+
+    loads: body-frame load vectors (n,), each contributes at most one static correction shape.
+    """
+    if n_modes < 0:
+        raise ValueError(f"n_modes must be >= 0, got {n_modes!r}")
+    C = frame_constraints(ops)
+    solver = _ConstrainedSolver(ops, C)
+    M = ops.M
+    n = M.shape[0]
+    blocks = []
+    lam = np.zeros(0)
+    if n_modes > 0:
+        # K is positive definite on {C u = 0}; the constrained inverse is the shift-invert operator
+        OPinv = spla.LinearOperator((n, n), matvec=lambda y: solver.solve(y)[:, 0], dtype=float)
+        K = 0.5 * (ops.K + ops.K.T)
+        lam, V = spla.eigsh(K, k=n_modes, M=M, sigma=0.0, OPinv=OPinv, which="LM", tol=1e-12)
+        order = np.argsort(lam)
+        lam, V = lam[order], V[:, order]
+        V = V / np.sqrt(np.einsum("ij,ij->j", V, M @ V))
+        blocks.append(V)
+    Phi_n = blocks[0] if blocks else np.zeros((n, 0))
+    # static correction shapes with inertia relief, M-orthogonalized against the normal modes
+    S = solver.solve(np.column_stack(loads)) if loads else np.zeros((n, 0))
+    S = S - Phi_n @ (Phi_n.T @ (M @ S))
+    Gm = S.T @ (M @ S)
+    g, W = np.linalg.eigh(0.5 * (Gm + Gm.T))
+    keep = g > _DEPENDENT * max(g.max(initial=0.0), 1e-300)
+    S = S @ (W[:, keep] / np.sqrt(g[keep]))
+    # Rayleigh–Ritz on the static block: it is K-orthogonal to the exact normal modes already
+    if S.shape[1]:
+        Ks = S.T @ (ops.K @ S)
+        w2, Y = sla.eigh(0.5 * (Ks + Ks.T))
+        S = S @ Y
+    else:
+        w2 = np.zeros(0)
+    Phi = np.column_stack([Phi_n, S])
+    omega2 = np.concatenate([lam, w2])
+    return ModalBasis(Phi=Phi, omega2=omega2, n_normal=Phi_n.shape[1],
+                      frequencies=np.sqrt(lam) / (2 * np.pi))

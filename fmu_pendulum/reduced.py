@@ -1,0 +1,380 @@
+"""Reduced ("floating frame of reference") pendulum: rigid rotation θ plus a few elastic shapes.
+
+Kinematics (Shabana, *Dynamics of Multibody Systems*, ch. 5; the mean-axis frame of
+`fmu_pendulum.modes`): a material point with reference position X is at
+
+    x = R(θ) (X + Φ q),     Φ (n × m) body-frame shapes, ΦᵀMΦ = I, ΦᵀKΦ = diag(Ω²),
+
+on the same NGSolve mesh, space and material as the full model, linearized about the reference
+configuration (`fmu_pendulum.linear.assemble`). With J the +90° rotation of every vector dof,
+a = ΦᵀMX, G = ΦᵀJᵀMΦ (antisymmetric), I(q) = XᵀMX + 2aᵀq + qᵀq, the exact Lagrangian gives
+
+    T = ½ ω² I(q) + ω qᵀG q̇ + ½ q̇ᵀq̇,     L = ∂T/∂ω = ω I(q) + qᵀG q̇   (angular momentum)
+    dL/dt = τ(θ, q)                                                         (rigid rotation)
+    q̈ + Ω² q = ω²(a + q) + 2ω G q̇ + ω̇ G q + F(θ, Mz)                       (elastic)
+
+centrifugal ω²(a + q), Coriolis 2ωGq̇ and Euler ω̇Gq terms; F holds gravity rotated into the body
+frame and the drive traction. The follower drive acts on θ with exactly Mz (D normalizes its
+traction, weight x/r_rod on the hinge edge, to unit moment) and loads the modes with Mz Φᵀf_t;
+a fixed-direction drive is a dead load of the same traction (its torque falls as cos θ).
+The mean-axis frame makes aᵀ… the only rigid/elastic mass coupling at q = 0 (Xᵀ Jᵀ M Φ = 0).
+
+Time step (one of size h, torque held): Strang splitting E(h/2) ∘ R(h) ∘ E(h/2) of
+  R: θ, L with the elastic coordinates and momenta p = q̇ − ωGq frozen: a one-degree-of-freedom
+     pendulum L̇ = T₀ + P_c cos θ + P_s sin θ, θ̇ = (L − qᵀGp)/(I(q) − |Gq|²), integrated by a
+     symmetric Störmer–Verlet composition (Yoshida 4th or 8th order, sub-stepped so that the rate
+     times the sub-step stays below a bound) -- exact when the torque is constant;
+  E: q, q̇ with θ, L frozen: the forced oscillators q̈ + Ω²q = f propagated exactly with the force f
+     held over the half step (cos/sin of Ω h/2 precomputed per step size), so the stiff modes are
+     neither amplified nor phase-distorted at any Ω h and a constant load gives the exact static
+     deflection (no impulse-method resonance).
+All matrices are constant; a step is a few dense products of size m plus scalar arithmetic.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from ngsolve import GridFunction, Grad, Id, Integrate, LinearForm, InnerProduct, ds, specialcf, x, y
+
+from .fem import NewtonFailure, _check_inputs
+from .geometry import HINGE, make_mesh
+from .linear import assemble
+from .material import NeoHookean
+from .modes import ModalBasis, compute_basis, perp
+from .params import PendulumParams
+from .rigid import RigidProperties
+
+DEFAULT_N_MODES = 4
+# rigid sub-flow: Yoshida 4th order (triple jump) and 8th order (Phys. Lett. A 150, 1990, sol. D)
+_Y4 = (1.0 / (2.0 - 2.0 ** (1.0 / 3.0)),)
+_Y4 = (_Y4[0], 1.0 - 2.0 * _Y4[0], _Y4[0])
+_W8 = (0.102799849391985, -1.96061023297549, 1.93813913762276, -0.158240635368243,
+       -1.44485223686048, 0.253693336566229, 0.914844246229740)
+_Y8 = tuple(reversed(_W8)) + (1.0 - 2.0 * sum(_W8),) + _W8
+# sub-step bounds on (rate × sub-step): measured global θ error on the swing ≲ 1e-10 rad per s
+_ETA4 = 0.005
+_ETA8 = 0.1
+
+
+class ReducedStepFailure(NewtonFailure):
+    """The step produced a non-finite state (absurd input); the state is left unchanged."""
+
+
+@dataclass
+class ReducedState:
+    """Everything the integrator needs; restoring it reproduces the run bit for bit."""
+    t: float
+    theta: float          # frame angle = full model's best-fit proxy [rad], unwrapped
+    L: float              # angular momentum about the pivot [kg m²/s]
+    q: np.ndarray         # (m,) modal coordinates [√kg m]
+    v: np.ndarray         # (m,) their rates
+    Mz_last: float        # torque of the last step [N m]
+    work: float           # work done by the drive since the start [J]
+
+    def copy(self) -> "ReducedState":
+        return ReducedState(self.t, self.theta, self.L, self.q.copy(), self.v.copy(),
+                            self.Mz_last, self.work)
+
+
+class ReducedPendulum:
+    """Floating-frame reduced pendulum with the FEMPendulum interface.
+
+    n_modes normal modes (≈ 1, 2.6, 2.9, 6.7 kHz for the default mesh) plus 2–5 static correction
+    shapes (torque traction, body-frame gravity, centrifugal, rotated traction for a fixed load).
+    """
+
+    def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
+                 omega0: float = 0.0, n_modes: int = DEFAULT_N_MODES, mesh=None):
+        self.p = (params or PendulumParams()).validate()
+        for name, val in (("theta0", theta0), ("omega0", omega0)):
+            if not math.isfinite(float(val)):
+                raise ValueError(f"{name} must be finite, got {val!r}")
+        if int(n_modes) != n_modes or n_modes < 0:
+            raise ValueError(f"n_modes must be an integer >= 0, got {n_modes!r}")
+        self.theta0, self.omega0 = float(theta0), float(omega0)
+        self.mesh = mesh if mesh is not None else make_mesh(self.p)
+        self.material = NeoHookean(self.p)
+        self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
+        self.ops = assemble(self.mesh, self.p)
+        self._precompute(int(n_modes))
+        self.stats = {"steps": 0, "rigid_stages": 0}
+        self._props = {}
+        self.reset()
+
+    # ------------------------------------------------------------------ setup
+    def _precompute(self, n_modes: int):
+        p, ops = self.p, self.ops
+        M, X = ops.M, ops.X
+        ns = X.shape[0] // 2
+        # drive traction per unit torque, body frame: f_t = ∫ (w/D) N·δu ds, w = x/r_rod
+        V = ops.V
+        w = V.TestFunction()
+        N = specialcf.normal(2)
+        weight = x / p.r_rod
+        D = Integrate(weight * (x * N[1] - y * N[0]), self.mesh,
+                      definedon=self.mesh.Boundaries(HINGE))
+        lf = LinearForm(V)
+        lf += weight * InnerProduct(N, w) * ds(HINGE)
+        lf.Assemble()
+        f_t = lf.vec.FV().NumPy().copy() / D
+        f_grav = ops.f_grav * (p.g_eff / p.g) if p.g > 0 else np.zeros_like(ops.f_grav)
+        ones_x = np.concatenate([np.ones(ns), np.zeros(ns)])
+        loads = [f_t, M @ X]                       # drive traction, centrifugal field
+        if p.gravity and p.g > 0:
+            loads += [M @ ones_x, M @ perp(ones_x)]  # body-frame gravity, both directions
+        if not p.follower:
+            loads.append(perp(f_t))                # dead load seen from the rotating frame
+        self.modes: ModalBasis = compute_basis(ops, n_modes, loads)
+        Phi = self.modes.Phi
+        self.m = Phi.shape[1]
+        self._Om2 = self.modes.omega2.copy()
+        self._Om = np.sqrt(self._Om2)
+        MPhi = M @ Phi
+        self._I0 = float(X @ (M @ X))
+        self._a = Phi.T @ (M @ X)
+        G = -(Phi.T @ perp(MPhi))                  # ΦᵀJᵀMΦ, Jᵀ = −J
+        self._G = 0.5 * (G - G.T)
+        fy = f_grav[ns:]
+        self._gx, self._gy = float(fy @ X[:ns]), float(fy @ X[ns:])
+        self._cx, self._cy = Phi[:ns].T @ fy, Phi[ns:].T @ fy
+        self._tq = Phi.T @ f_t
+        self._jq = Phi.T @ perp(f_t)
+        # body-frame force on the modes: F = Fm @ (sin θ, cos θ, Mz_c, Mz_s, ω²)
+        self._Fm = np.column_stack([self._cx, self._cy, self._tq, -self._jq, self._a])
+        self._f_t, self._f_grav = f_t, f_grav
+        # frame check: the shapes carry no angular momentum and no hinge displacement
+        self.frame_residual = float(np.max(np.abs(np.vstack([ops.B, M @ perp(X)]) @ Phi))
+                                    / max(1e-300, np.max(np.abs(MPhi))))
+
+    def _propagator(self, tau: float):
+        """Exact flow of q̈ + Ω²q = f over τ for constant f: y₁ = P y + Q f, y = [q; q̇]."""
+        P = self._props.get(tau)
+        if P is None:
+            c, s = np.cos(self._Om * tau), np.sin(self._Om * tau)
+            m = self.m
+            Pm = np.zeros((2 * m, 2 * m))
+            idx = np.arange(m)
+            Pm[idx, idx] = c
+            Pm[idx, m + idx] = s / self._Om
+            Pm[m + idx, idx] = -self._Om * s
+            Pm[m + idx, m + idx] = c
+            Q = np.concatenate([(1.0 - c) / self._Om2, s / self._Om])[:, None]  # (2m, 1)
+
+            def both(A):  # diag(Q) [A; A]: the force A·(…) enters q and q̇
+                return Q * np.vstack([A, A])
+            QF = both(self._Fm)            # (2m, 5) slow loads
+            Qc = np.zeros((2 * m, 2 * m))  # centrifugal softening ω² q and Coriolis 2ω G q̇
+            Qc[:, :m] = both(np.eye(m))
+            Qg = np.zeros((2 * m, 2 * m))
+            Qg[:, m:] = both(self._G)
+            if len(self._props) >= 8:    # variable step sizes must not grow this forever
+                self._props.pop(next(iter(self._props)))
+            P = self._props[tau] = (Pm, QF, Qc, Qg)
+        return P
+
+    # ------------------------------------------------------------------ state
+    def reset(self):
+        """Back to the rigid initial state (θ0, ω0), undeformed, at t = 0."""
+        m = self.m
+        self._s = ReducedState(0.0, self.theta0, self.omega0 * self._I0, np.zeros(m),
+                               np.zeros(m), 0.0, 0.0)
+        self._y = np.zeros(2 * m)
+
+    def get_state(self) -> ReducedState:
+        s = self._s.copy()
+        s.q, s.v = self._y[: self.m].copy(), self._y[self.m:].copy()
+        return s
+
+    def set_state(self, state: ReducedState):
+        if np.shape(state.q) != (self.m,) or np.shape(state.v) != (self.m,):
+            raise ValueError(f"state does not belong to this model ({self.m} elastic coordinates)")
+        self._s = state.copy()
+        self._y = np.concatenate([state.q, state.v]).astype(float)
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def t(self) -> float:
+        return self._s.t
+
+    @property
+    def theta(self) -> float:
+        """Frame angle [rad], unwrapped; equals the full model's best-fit rotation proxy."""
+        return self._s.theta
+
+    def _inertia(self, q) -> float:
+        """I(q) = (X + Φq)ᵀ M (X + Φq), inertia about the pivot [kg m²]."""
+        return self._I0 + float(q @ (2.0 * self._a + q))
+
+    def _frame_rate(self, L, q, v) -> float:
+        return (L - float(q @ (self._G @ v))) / self._inertia(q)
+
+    @property
+    def omega(self) -> float:
+        """Angular momentum over current inertia L/I [rad/s] (the full model's proxy)."""
+        return self._s.L / self._inertia(self._y[: self.m])
+
+    @property
+    def frame_rate(self) -> float:
+        """θ̇ of the body frame [rad/s]."""
+        m = self.m
+        return self._frame_rate(self._s.L, self._y[:m], self._y[m:])
+
+    @property
+    def alpha(self) -> float:
+        """L̇ / I [rad/s²]: the moment about the pivot under the held torque over the inertia."""
+        q = self._y[: self.m]
+        T0, Pc, Ps = self._torque_coefficients(q, self._s.Mz_last)
+        th = self._s.theta
+        return (T0 + Pc * math.cos(th) + Ps * math.sin(th)) / self._inertia(q)
+
+    def angular_momentum(self) -> float:
+        return self._s.L
+
+    def energy(self) -> dict:
+        """Kinetic, strain, gravity energy and total [J], and the drive work [J]."""
+        m = self.m
+        q, v = self._y[:m], self._y[m:]
+        om = self._frame_rate(self._s.L, q, v)
+        vel = v - om * (self._G @ q)  # p = q̇ − ωGq: T = ½ω²(I − |Gq|²) + ½|p|²
+        Gq = self._G @ q
+        kin = 0.5 * om * om * (self._inertia(q) - float(Gq @ Gq)) + 0.5 * float(vel @ vel)
+        strain = 0.5 * float(self._Om2 @ (q * q))
+        grav = self._gravity_energy(self._s.theta, q)
+        return {"kinetic": kin, "strain": strain, "gravity": grav,
+                "total": kin + strain + grav, "work": self._s.work}
+
+    def _gravity_energy(self, th, q) -> float:
+        """−f_gravᵀ x, zero at the pivot height, as in the full model [J]."""
+        Sx = self._gx + float(self._cx @ q)
+        Sy = self._gy + float(self._cy @ q)
+        return -(math.sin(th) * Sx + math.cos(th) * Sy)
+
+    def elastic_displacement(self) -> np.ndarray:
+        """Body-frame elastic displacement Φq as a coefficient vector (n,) [m]."""
+        return self.modes.Phi @ self._y[: self.m]
+
+    def displacement(self):
+        """Global displacement R(θ)(X + Φq) − X as a GridFunction on the model's vector space."""
+        Y = self.ops.X + self.elastic_displacement()
+        n = Y.shape[0] // 2
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        u = np.concatenate([c * Y[:n] - s * Y[n:], s * Y[:n] + c * Y[n:]]) - self.ops.X
+        g = GridFunction(self.ops.V)
+        g.vec.FV().NumPy()[:] = u
+        return g
+
+    def stress(self):
+        """(Cauchy stress, von Mises) GridFunctions, computed exactly as in the full model."""
+        from ngsolve import H1, MatrixValued
+        ud = self.displacement()
+        F = Id(2) + Grad(ud)
+        S_sigma = MatrixValued(H1(self.mesh, order=int(self.p.order)))
+        S_vm = H1(self.mesh, order=int(self.p.order))
+        sig, vm = GridFunction(S_sigma), GridFunction(S_vm)
+        sig.Interpolate(self.material.cauchy(F))
+        vm.Set(self.material.von_mises(F))
+        return sig, vm
+
+    def max_von_mises(self) -> float:
+        return float(np.max(self.stress()[1].vec.FV().NumPy()))
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, Mz: float, dt: float):
+        """Advance by dt [s] with the torque Mz [N m] held; ValueError on bad input, state kept."""
+        Mz, dt = _check_inputs(Mz, dt)
+        s, y = self._s, self._y
+        th, L, work = s.theta, s.L, s.work
+        m = self.m
+        q0 = y[:m].copy()
+        Pm, QF, Qc, Qg = self._propagator(0.5 * dt)
+        y1 = self._elastic(y, th, L, Mz, Pm, QF, Qc, Qg)
+        th1, L1, y1 = self._rigid(th, L, y1, Mz, dt)
+        y1 = self._elastic(y1, th1, L1, Mz, Pm, QF, Qc, Qg)
+        q1 = y1[:m]
+        if Mz != 0.0:
+            if self.p.follower:
+                work += Mz * (th1 - th + float(self._tq @ (q1 - q0)))
+            else:
+                work += self._dead_potential(th, q0, Mz) - self._dead_potential(th1, q1, Mz)
+        if not (math.isfinite(th1) and math.isfinite(L1) and np.all(np.isfinite(y1))):
+            raise ReducedStepFailure(f"non-finite state after a step of {dt!r} s with Mz={Mz!r}")
+        self._y = y1
+        self._s = ReducedState(s.t + dt, th1, L1, s.q, s.v, Mz, work)
+        self.stats["steps"] += 1
+
+    def advance(self, Mz: float, H: float, dt_max: float):
+        """Advance by H in ⌈H/dt_max⌉ equal steps landing exactly on t + H; atomic."""
+        Mz, H = _check_inputs(Mz, H)
+        if not (math.isfinite(dt_max) and dt_max > 0):
+            raise ValueError(f"dt_max must be finite and > 0, got {dt_max!r}")
+        n = max(1, math.ceil(H / dt_max - 1e-9))
+        t_end = self._s.t + H
+        start, y0 = self._s.copy(), self._y.copy()
+        try:
+            for _ in range(n):
+                self.step(Mz, H / n)
+        except BaseException:
+            self._s, self._y = start, y0
+            raise
+        self._s.t = t_end
+
+    def _elastic(self, y, th, L, Mz, Pm, QF, Qc, Qg):
+        """E(h/2): exact oscillator flow with the body-frame force held at its start value."""
+        m = self.m
+        om = self._frame_rate(L, y[:m], y[m:])
+        st, ct = math.sin(th), math.cos(th)
+        if self.p.follower:
+            z = np.array((st, ct, Mz, 0.0, om * om))
+        else:
+            z = np.array((st, ct, Mz * ct, Mz * st, om * om))
+        return Pm @ y + QF @ z + (om * om) * (Qc @ y) + (2.0 * om) * (Qg @ y)
+
+    def _torque_coefficients(self, q, Mz):
+        """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m]."""
+        Sx = self._gx + float(self._cx @ q)
+        Sy = self._gy + float(self._cy @ q)
+        if self.p.follower:
+            return Mz, Sx, -Sy
+        return 0.0, Sx + Mz * (1.0 - float(self._jq @ q)), -Sy - Mz * float(self._tq @ q)
+
+    def _dead_potential(self, th, q, Mz) -> float:
+        """Potential of the fixed-direction drive traction, −Mz f_tᵀ R(θ)(X + Φq) [J]."""
+        return -Mz * (math.sin(th) * (1.0 - float(self._jq @ q))
+                      + math.cos(th) * float(self._tq @ q))
+
+    def _rigid(self, th, L, y, Mz, h):
+        """R(h): θ, L with q and p = q̇ − ωGq frozen; returns the new θ, L and [q; q̇]."""
+        m = self.m
+        q, v = y[:m], y[m:]
+        Gq = self._G @ q
+        Iq = self._inertia(q)
+        om0 = (L - float(q @ (self._G @ v))) / Iq
+        pvec = v - om0 * Gq
+        J = Iq - float(Gq @ Gq)
+        c = float(q @ (self._G @ pvec))
+        iJ = 1.0 / J
+        T0, Pc, Ps = self._torque_coefficients(q, Mz)
+        if Pc == 0.0 and Ps == 0.0:  # constant moment: one Verlet step is exact
+            th += h * (L + 0.5 * h * T0 - c) * iJ
+            L += h * T0
+            self.stats["rigid_stages"] += 1
+        else:
+            rate = math.sqrt((abs(Pc) + abs(Ps)) * iJ) + abs(om0)
+            n4 = max(1, math.ceil(rate * h / _ETA4))
+            n8 = max(1, math.ceil(rate * h / _ETA8))
+            coeffs, n = (_Y4, n4) if 3 * n4 <= 15 * n8 else (_Y8, n8)
+            hs = h / n
+            cos, sin = math.cos, math.sin
+            for _ in range(n):
+                for g in coeffs:
+                    hh = g * hs
+                    L += 0.5 * hh * (T0 + Pc * cos(th) + Ps * sin(th))
+                    th += hh * (L - c) * iJ
+                    L += 0.5 * hh * (T0 + Pc * cos(th) + Ps * sin(th))
+            self.stats["rigid_stages"] += n * len(coeffs)
+        om1 = (L - c) * iJ
+        out = y.copy()
+        out[m:] = pvec + om1 * Gq
+        return th, L, out
