@@ -42,10 +42,11 @@ def built_fmu() -> str:
     return proc.stdout.strip().splitlines()[-1]
 
 
-def run_fmu(body: str, timeout: float = 120, fmu: str | None = None) -> dict:
+def run_fmu(body: str, timeout: float = 120, fmu: str | None = None, prelude: str = "") -> dict:
     """Run `body` (Python source that assigns a JSON-able dict to `result`) in a fresh process.
 
     The body sees FMU (path of the built .fmu), Instance, FMICallException and the fmpy module.
+    `prelude` (e.g. shared function definitions) is dedented separately and runs first.
     Runs with cwd in an empty temp folder so the repository is not importable by accident.
     """
     fmu = fmu or built_fmu()
@@ -58,6 +59,7 @@ def run_fmu(body: str, timeout: float = 120, fmu: str | None = None) -> dict:
             "import fmpy\n"
             f"FMU = {fmu!r}\n"
             "result = {}\n"
+            + textwrap.dedent(prelude) + "\n"
             + textwrap.dedent(body)
             + f"\nprint({MARK!r} + json.dumps(result))\n")
         env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
