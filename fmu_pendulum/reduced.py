@@ -101,6 +101,7 @@ class ReducedPendulum:
         self._precompute(int(n_modes))
         self.stats = {"steps": 0, "rigid_stages": 0}
         self._props = {}
+        self._schedules = {}
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -129,6 +130,7 @@ class ReducedPendulum:
         self.modes: ModalBasis = compute_basis(ops, n_modes, loads)
         Phi = self.modes.Phi
         self.m = Phi.shape[1]
+        self._m5 = 3 * self.m  # offset of (cx·q, cy·q, t_q·q, j_q·q, a·q) in the extended vector
         self._Om2 = self.modes.omega2.copy()
         self._Om = np.sqrt(self._Om2)
         MPhi = M @ Phi
@@ -143,36 +145,49 @@ class ReducedPendulum:
         self._jq = Phi.T @ perp(f_t)
         # body-frame force on the modes: F = Fm @ (sin θ, cos θ, Mz_c, Mz_s, ω²)
         self._Fm = np.column_stack([self._cx, self._cy, self._tq, -self._jq, self._a])
+        self._Cg = np.vstack([self._G, self._cx, self._cy, self._tq, self._jq, self._a])
         self._f_t, self._f_grav = f_t, f_grav
         # frame check: the shapes carry no angular momentum and no hinge displacement
         self.frame_residual = float(np.max(np.abs(np.vstack([ops.B, M @ perp(X)]) @ Phi))
                                     / max(1e-300, np.max(np.abs(MPhi))))
 
     def _propagator(self, tau: float):
-        """Exact flow of q̈ + Ω²q = f over τ for constant f: y₁ = P y + Q f, y = [q; q̇]."""
-        P = self._props.get(tau)
-        if P is None:
+        """Exact flow of q̈ + Ω²q = f over τ for f held constant, as one matrix on an extended
+        vector: y₁ = W [y; z; ω² y; 2ω y], y = [q; q̇], z = (sin θ, cos θ, Mz_c, Mz_s, ω²), with
+        f = Fm z + ω² q + 2ω G q̇ (slow loads, centrifugal softening, Coriolis)."""
+        W = self._props.get(tau)
+        if W is None:
             c, s = np.cos(self._Om * tau), np.sin(self._Om * tau)
             m = self.m
-            Pm = np.zeros((2 * m, 2 * m))
             idx = np.arange(m)
+            Pm = np.zeros((2 * m, 2 * m))
             Pm[idx, idx] = c
             Pm[idx, m + idx] = s / self._Om
             Pm[m + idx, idx] = -self._Om * s
             Pm[m + idx, m + idx] = c
             Q = np.concatenate([(1.0 - c) / self._Om2, s / self._Om])[:, None]  # (2m, 1)
 
-            def both(A):  # diag(Q) [A; A]: the force A·(…) enters q and q̇
+            def both(A):  # diag(Q) [A; A]: a force A·(…) moves q and q̇
                 return Q * np.vstack([A, A])
-            QF = both(self._Fm)            # (2m, 5) slow loads
-            Qc = np.zeros((2 * m, 2 * m))  # centrifugal softening ω² q and Coriolis 2ω G q̇
+            Qc = np.zeros((2 * m, 2 * m))
             Qc[:, :m] = both(np.eye(m))
             Qg = np.zeros((2 * m, 2 * m))
             Qg[:, m:] = both(self._G)
+            W = np.hstack([Pm, both(self._Fm), Qc, Qg])
+            # extra output rows: Cg q₁ = (Gq, cx·q, cy·q, t_q·q, j_q·q, a·q), what the next
+            # sub-flow needs, for the price of the same matrix-vector product
+            W = np.vstack([W, self._Cg @ W[:m]])
             if len(self._props) >= 8:    # variable step sizes must not grow this forever
                 self._props.pop(next(iter(self._props)))
-            P = self._props[tau] = (Pm, QF, Qc, Qg)
-        return P
+            self._props[tau] = W
+        return W
+
+    @staticmethod
+    def _schedule(coeffs, n, h):
+        """Kick and drift lengths of n sub-steps of a Verlet composition, kicks merged (FSAL)."""
+        drifts = [g * h / n for _ in range(n) for g in coeffs]
+        kicks = [0.5 * drifts[0]] + [0.5 * (a + b) for a, b in zip(drifts[:-1], drifts[1:])]
+        return kicks + [0.5 * drifts[-1]], drifts
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -180,18 +195,22 @@ class ReducedPendulum:
         m = self.m
         self._s = ReducedState(0.0, self.theta0, self.omega0 * self._I0, np.zeros(m),
                                np.zeros(m), 0.0, 0.0)
-        self._y = np.zeros(2 * m)
+        self._y = self._extend(np.zeros(m), np.zeros(m))
+
+    def _extend(self, q, v):
+        """[q; q̇; Cg q]: the state with the products every sub-flow needs."""
+        return np.concatenate([q, v, self._Cg @ q])
 
     def get_state(self) -> ReducedState:
         s = self._s.copy()
-        s.q, s.v = self._y[: self.m].copy(), self._y[self.m:].copy()
+        s.q, s.v = self._y[: self.m].copy(), self._y[self.m:2 * self.m].copy()
         return s
 
     def set_state(self, state: ReducedState):
         if np.shape(state.q) != (self.m,) or np.shape(state.v) != (self.m,):
             raise ValueError(f"state does not belong to this model ({self.m} elastic coordinates)")
         self._s = state.copy()
-        self._y = np.concatenate([state.q, state.v]).astype(float)
+        self._y = self._extend(np.asarray(state.q, float), np.asarray(state.v, float))
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -219,13 +238,13 @@ class ReducedPendulum:
     def frame_rate(self) -> float:
         """θ̇ of the body frame [rad/s]."""
         m = self.m
-        return self._frame_rate(self._s.L, self._y[:m], self._y[m:])
+        return self._frame_rate(self._s.L, self._y[:m], self._y[m:2 * m])
 
     @property
     def alpha(self) -> float:
         """L̇ / I [rad/s²]: the moment about the pivot under the held torque over the inertia."""
         q = self._y[: self.m]
-        T0, Pc, Ps = self._torque_coefficients(q, self._s.Mz_last)
+        T0, Pc, Ps = self._torque_coefficients(self._y, self._s.Mz_last)
         th = self._s.theta
         return (T0 + Pc * math.cos(th) + Ps * math.sin(th)) / self._inertia(q)
 
@@ -235,7 +254,7 @@ class ReducedPendulum:
     def energy(self) -> dict:
         """Kinetic, strain, gravity energy and total [J], and the drive work [J]."""
         m = self.m
-        q, v = self._y[:m], self._y[m:]
+        q, v = self._y[:m], self._y[m:2 * m]
         om = self._frame_rate(self._s.L, q, v)
         vel = v - om * (self._G @ q)  # p = q̇ − ωGq: T = ½ω²(I − |Gq|²) + ½|p|²
         Gq = self._G @ q
@@ -284,24 +303,23 @@ class ReducedPendulum:
     def step(self, Mz: float, dt: float):
         """Advance by dt [s] with the torque Mz [N m] held; ValueError on bad input, state kept."""
         Mz, dt = _check_inputs(Mz, dt)
-        s, y = self._s, self._y
-        th, L, work = s.theta, s.L, s.work
-        m = self.m
-        q0 = y[:m].copy()
-        Pm, QF, Qc, Qg = self._propagator(0.5 * dt)
-        y1 = self._elastic(y, th, L, Mz, Pm, QF, Qc, Qg)
-        th1, L1, y1 = self._rigid(th, L, y1, Mz, dt)
-        y1 = self._elastic(y1, th1, L1, Mz, Pm, QF, Qc, Qg)
-        q1 = y1[:m]
+        st = self._s
+        W = self._propagator(0.5 * dt)
+        th0, L0, y0 = st.theta, st.L, self._y
+        y1 = self._elastic(y0, th0, L0, Mz, W)
+        th1, L1 = self._rigid(th0, L0, y1, Mz, dt)
+        y2 = self._elastic(y1, th1, L1, Mz, W)
+        work = st.work
         if Mz != 0.0:
-            if self.p.follower:
-                work += Mz * (th1 - th + float(self._tq @ (q1 - q0)))
+            m5 = self._m5
+            if self.p.follower:  # t_q·q is carried in the extended vector
+                work += Mz * (th1 - th0 + float(y2[m5 + 2] - y0[m5 + 2]))
             else:
-                work += self._dead_potential(th, q0, Mz) - self._dead_potential(th1, q1, Mz)
-        if not (math.isfinite(th1) and math.isfinite(L1) and np.all(np.isfinite(y1))):
+                work += self._dead_potential(th0, y0, Mz) - self._dead_potential(th1, y2, Mz)
+        if not (math.isfinite(th1) and math.isfinite(L1) and math.isfinite(y2.sum())):
             raise ReducedStepFailure(f"non-finite state after a step of {dt!r} s with Mz={Mz!r}")
-        self._y = y1
-        self._s = ReducedState(s.t + dt, th1, L1, s.q, s.v, Mz, work)
+        self._y = y2
+        self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work)
         self.stats["steps"] += 1
 
     def advance(self, Mz: float, H: float, dt_max: float):
@@ -320,61 +338,71 @@ class ReducedPendulum:
             raise
         self._s.t = t_end
 
-    def _elastic(self, y, th, L, Mz, Pm, QF, Qc, Qg):
-        """E(h/2): exact oscillator flow with the body-frame force held at its start value."""
-        m = self.m
-        om = self._frame_rate(L, y[:m], y[m:])
-        st, ct = math.sin(th), math.cos(th)
-        if self.p.follower:
-            z = np.array((st, ct, Mz, 0.0, om * om))
-        else:
-            z = np.array((st, ct, Mz * ct, Mz * st, om * om))
-        return Pm @ y + QF @ z + (om * om) * (Qc @ y) + (2.0 * om) * (Qg @ y)
+    def _elastic(self, y, th, L, Mz, W):
+        """E(h/2): exact oscillator flow with the body-frame force held at its start value.
 
-    def _torque_coefficients(self, q, Mz):
-        """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m]."""
-        Sx = self._gx + float(self._cx @ q)
-        Sy = self._gy + float(self._cy @ q)
+        y is the extended vector [q; q̇; Gq; cx·q; cy·q; t_q·q; j_q·q; a·q]. The force needs the
+        frame rate only to first order in q (its error would be a relative O(q) change of an
+        O(q) force), so ω = L/(I₀ + 2aᵀq) here."""
+        m2 = 2 * self.m
+        om = L / (self._I0 + 2.0 * float(y[-1]))
+        om2 = om * om
+        yy = y[:m2]
+        if self.p.follower:
+            z = (math.sin(th), math.cos(th), Mz, 0.0, om2)
+        else:
+            c, s = math.cos(th), math.sin(th)
+            z = (s, c, Mz * c, Mz * s, om2)
+        return W @ np.concatenate((yy, z, om2 * yy, (2.0 * om) * yy))
+
+    def _torque_coefficients(self, y, Mz):
+        """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m]
+        (y the extended vector)."""
+        cxq, cyq, tqq, jqq = y[self._m5:self._m5 + 4].tolist()
+        Sx, Sy = self._gx + cxq, self._gy + cyq
         if self.p.follower:
             return Mz, Sx, -Sy
-        return 0.0, Sx + Mz * (1.0 - float(self._jq @ q)), -Sy - Mz * float(self._tq @ q)
+        return 0.0, Sx + Mz * (1.0 - jqq), -Sy - Mz * tqq
 
-    def _dead_potential(self, th, q, Mz) -> float:
+    def _dead_potential(self, th, y, Mz) -> float:
         """Potential of the fixed-direction drive traction, −Mz f_tᵀ R(θ)(X + Φq) [J]."""
-        return -Mz * (math.sin(th) * (1.0 - float(self._jq @ q))
-                      + math.cos(th) * float(self._tq @ q))
+        tqq, jqq = y[self._m5 + 2:self._m5 + 4].tolist()
+        return -Mz * (math.sin(th) * (1.0 - jqq) + math.cos(th) * tqq)
 
     def _rigid(self, th, L, y, Mz, h):
-        """R(h): θ, L with q and p = q̇ − ωGq frozen; returns the new θ, L and [q; q̇]."""
+        """R(h): θ, L with q and p = q̇ − ωGq frozen; updates q̇ in y in place, returns θ, L.
+
+        With Gq fixed: qᵀGq̇ = −(Gq)·q̇, J = I(q) − |Gq|², qᵀGp = −(Gq)·q̇ + ω₀|Gq|²."""
         m = self.m
-        q, v = y[:m], y[m:]
-        Gq = self._G @ q
-        Iq = self._inertia(q)
-        om0 = (L - float(q @ (self._G @ v))) / Iq
-        pvec = v - om0 * Gq
-        J = Iq - float(Gq @ Gq)
-        c = float(q @ (self._G @ pvec))
-        iJ = 1.0 / J
-        T0, Pc, Ps = self._torque_coefficients(q, Mz)
+        q, v, Gq = y[:m], y[m:2 * m], y[2 * m:3 * m]
+        gv, gg = float(Gq @ v), float(Gq @ Gq)
+        Iq = self._I0 + 2.0 * float(y[-1]) + float(q @ q)
+        om0 = (L + gv) / Iq
+        c = -gv + om0 * gg
+        iJ = 1.0 / (Iq - gg)
+        T0, Pc, Ps = self._torque_coefficients(y, Mz)
         if Pc == 0.0 and Ps == 0.0:  # constant moment: one Verlet step is exact
             th += h * (L + 0.5 * h * T0 - c) * iJ
             L += h * T0
             self.stats["rigid_stages"] += 1
         else:
-            rate = math.sqrt((abs(Pc) + abs(Ps)) * iJ) + abs(om0)
+            # the moment varies with the pendulum frequency and, spinning, with the rate itself
+            rate = max(math.sqrt((abs(Pc) + abs(Ps)) * iJ), abs(om0))
             n4 = max(1, math.ceil(rate * h / _ETA4))
             n8 = max(1, math.ceil(rate * h / _ETA8))
-            coeffs, n = (_Y4, n4) if 3 * n4 <= 15 * n8 else (_Y8, n8)
-            hs = h / n
+            key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)
+            sched = self._schedules.get(key)
+            if sched is None:
+                if len(self._schedules) >= 16:
+                    self._schedules.pop(next(iter(self._schedules)))
+                sched = self._schedules[key] = self._schedule(
+                    _Y4 if key[0] == 4 else _Y8, key[1], h)
+            kicks, drifts = sched
             cos, sin = math.cos, math.sin
-            for _ in range(n):
-                for g in coeffs:
-                    hh = g * hs
-                    L += 0.5 * hh * (T0 + Pc * cos(th) + Ps * sin(th))
-                    th += hh * (L - c) * iJ
-                    L += 0.5 * hh * (T0 + Pc * cos(th) + Ps * sin(th))
-            self.stats["rigid_stages"] += n * len(coeffs)
-        om1 = (L - c) * iJ
-        out = y.copy()
-        out[m:] = pvec + om1 * Gq
-        return th, L, out
+            for k, d in zip(kicks, drifts):
+                L += k * (T0 + Pc * cos(th) + Ps * sin(th))
+                th += d * (L - c) * iJ
+            L += kicks[-1] * (T0 + Pc * cos(th) + Ps * sin(th))
+            self.stats["rigid_stages"] += len(drifts)
+        v += ((L - c) * iJ - om0) * Gq   # p frozen: q̇ = p + ω G q follows the new rate
+        return th, L
