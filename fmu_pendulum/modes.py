@@ -30,7 +30,7 @@ import scipy.sparse.linalg as spla
 
 from .linear import LinearOperators
 
-_DEPENDENT = 1e-10  # relative M-norm² below which a static vector is already in the span
+_DEPENDENT = 1e-8  # relative M-norm left after projection below which a vector is in the span
 
 
 @dataclass(frozen=True)
@@ -95,11 +95,7 @@ def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray]) -
     Phi_n = blocks[0] if blocks else np.zeros((n, 0))
     # static correction shapes with inertia relief, M-orthogonalized against the normal modes
     S = solver.solve(np.column_stack(loads)) if loads else np.zeros((n, 0))
-    S = S - Phi_n @ (Phi_n.T @ (M @ S))
-    Gm = S.T @ (M @ S)
-    g, W = np.linalg.eigh(0.5 * (Gm + Gm.T))
-    keep = g > _DEPENDENT * max(g.max(initial=0.0), 1e-300)
-    S = S @ (W[:, keep] / np.sqrt(g[keep]))
+    S = _m_orthonormalize(M, Phi_n, S)
     # Rayleigh–Ritz on the static block: it is K-orthogonal to the exact normal modes already
     if S.shape[1]:
         Ks = S.T @ (ops.K @ S)
@@ -111,3 +107,20 @@ def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray]) -
     omega2 = np.concatenate([lam, w2])
     return ModalBasis(Phi=Phi, omega2=omega2, n_normal=Phi_n.shape[1],
                       frequencies=np.sqrt(lam) / (2 * np.pi))
+
+
+def _m_orthonormalize(M, Q: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """Columns of S made M-orthonormal to Q and to each other (modified Gram–Schmidt, twice:
+    the static shapes are nearly parallel to the low modes, a Gram-matrix approach loses half
+    the digits); columns already in the span are dropped."""
+    basis = [Q[:, j] for j in range(Q.shape[1])]
+    out = []
+    for j in range(S.shape[1]):
+        s = S[:, j] / np.sqrt(float(S[:, j] @ (M @ S[:, j])))
+        for _ in range(2):
+            for b in basis + out:
+                s = s - float(b @ (M @ s)) * b
+        nrm = np.sqrt(float(s @ (M @ s)))
+        if nrm > _DEPENDENT:
+            out.append(s / nrm)
+    return np.column_stack(out) if out else np.zeros((S.shape[0], 0))

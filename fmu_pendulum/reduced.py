@@ -121,10 +121,10 @@ class ReducedPendulum:
         lf.Assemble()
         f_t = lf.vec.FV().NumPy().copy() / D
         f_grav = ops.f_grav * (p.g_eff / p.g) if p.g > 0 else np.zeros_like(ops.f_grav)
-        ones_x = np.concatenate([np.ones(ns), np.zeros(ns)])
         loads = [f_t, M @ X]                       # drive traction, centrifugal field
         if p.gravity and p.g > 0:
-            loads += [M @ ones_x, M @ perp(ones_x)]  # body-frame gravity, both directions
+            # body-frame gravity, both directions (J acts dof-wise: M has equal x/y blocks)
+            loads += [ops.f_grav, perp(ops.f_grav)]
         if not p.follower:
             loads.append(perp(f_t))                # dead load seen from the rotating frame
         self.modes: ModalBasis = compute_basis(ops, n_modes, loads)
