@@ -1,0 +1,121 @@
+"""ReducedPendulum speaks the FEMPendulum protocol: state copy/restore, advance, errors, reset,
+and stress/deformation recovered from the reduced state by the full model's method."""
+import math
+
+import numpy as np
+import pytest
+from ngsolve import GridFunction, Grad, H1, Id, Integrate
+
+from fmu_pendulum import PendulumParams
+from fmu_pendulum.linear import static_sag
+from fmu_pendulum.material import NeoHookean
+from fmu_pendulum.reduced import ReducedPendulum
+
+
+@pytest.fixture(scope="module")
+def model():
+    return ReducedPendulum(PendulumParams(maxh=0.06), theta0=0.5, omega0=1.0)
+
+
+def _snapshot(m):
+    return (m.t, m.theta, m.omega, m.energy()["total"], m.get_state())
+
+
+def test_state_roundtrip_is_bit_identical_and_a_copy(model):
+    model.reset()
+    for k in range(10):
+        model.step(0.1, 1e-3)
+    s = model.get_state()
+
+    def replay():
+        out = []
+        for k in range(20):
+            model.step(0.2 * k, 2e-3)
+            out.append((model.theta, model.omega, model.energy()["total"]))
+        return out
+    run1 = replay()
+    model.set_state(s)
+    s.q[:] = 1.0                       # the model holds its own copy
+    run2 = replay()
+    assert run1 == run2
+    assert not np.array_equal(model.get_state().q, s.q)
+
+
+def test_advance_lands_on_t_plus_H_and_equals_equal_steps(model):
+    model.reset()
+    model.advance(0.2, 0.1, 0.03)      # ⌈0.1/0.03⌉ = 4 steps of 0.025
+    a = (model.t, model.theta, model.omega)
+    model.reset()
+    for _ in range(4):
+        model.step(0.2, 0.025)
+    assert a[0] == 0.1
+    assert a[1:] == (model.theta, model.omega)
+    assert model.stats["steps"] > 0
+
+
+@pytest.mark.parametrize("Mz,dt", [(math.nan, 1e-3), (math.inf, 1e-3), (0.1, 0.0),
+                                   (0.1, -1e-3), (0.1, math.nan), ("x", 1e-3)])
+def test_bad_input_raises_and_keeps_state(model, Mz, dt):
+    model.reset()
+    model.step(0.1, 1e-3)
+    before = model.get_state()
+    with pytest.raises(ValueError):
+        model.step(Mz, dt)
+    with pytest.raises(ValueError):
+        model.advance(Mz, dt if dt != 1e-3 else 0.01, 1e-3)
+    after = model.get_state()
+    assert (after.t, after.theta, after.L) == (before.t, before.theta, before.L)
+    assert np.array_equal(after.q, before.q) and np.array_equal(after.v, before.v)
+
+
+def test_advance_rejects_bad_dt_max_and_set_state_foreign_state(model):
+    with pytest.raises(ValueError):
+        model.advance(0.1, 0.01, 0.0)
+    s = model.get_state()
+    s.q = np.zeros(s.q.size + 1)
+    with pytest.raises(ValueError):
+        model.set_state(s)
+
+
+def test_reset_returns_to_initial_state(model):
+    model.reset()
+    e0 = model.energy()
+    model.step(0.3, 0.05)
+    model.reset()
+    assert (model.t, model.theta, model.omega) == (0.0, 0.5, 1.0)
+    assert model.energy() == e0
+    assert math.isclose(model.angular_momentum(), model.rigid.inertia * 1.0, rel_tol=1e-12)
+
+
+def test_alpha_is_the_rigid_value_up_to_the_elastic_correction(model):
+    model.reset()
+    model.step(0.2, 1e-3)
+    assert math.isclose(model.alpha, model.rigid.alpha(model.theta, 0.2), rel_tol=1e-5)
+
+
+def test_stress_and_displacement_from_the_reduced_state():
+    """Static sag state: displacement equals the linear static solve, the von Mises stress is
+    the one the full model's formula gives for it, and it is objective (same when rotated)."""
+    p = PendulumParams(maxh=0.06)
+    m = ReducedPendulum(p)
+    s = m.get_state()
+    s.q = m._Fm @ np.array([0.0, 1.0, 0.0, 0.0, 0.0]) / m.modes.omega2   # static at θ = 0
+    m.set_state(s)
+    u_ref = static_sag(m.ops)
+    u = m.displacement()
+    du = u.vec.FV().NumPy() - u_ref.vec.FV().NumPy()
+    assert np.max(np.abs(du)) < 1e-7 * np.max(np.abs(u_ref.vec.FV().NumPy()))
+    vm_ref = GridFunction(H1(m.mesh, order=p.order))
+    vm_ref.Set(NeoHookean(p).von_mises(Id(2) + Grad(u_ref)))
+    smax = m.max_von_mises()
+    assert math.isclose(smax, np.max(vm_ref.vec.FV().NumPy()), rel_tol=1e-5)
+    assert 1e4 < smax < 1e7          # Pa: the hanging steel pendulum is barely loaded
+    s.theta = 1.0
+    m.set_state(s)
+    assert math.isclose(m.max_von_mises(), smax, rel_tol=1e-6)
+    sig, vm = m.stress()
+    assert sig.dim == 4 and vm.dim == 1
+    # rotated configuration: the displacement is the rigid rotation plus the rotated sag
+    g = m.displacement()
+    xy = Integrate(g, m.mesh)
+    assert abs(xy[0]) > 1e-4          # a 1 rad rotation moves the body sideways
