@@ -1,0 +1,196 @@
+"""Fixed-step co-simulation master: controller ↔ plant with a zero-order hold on the torque.
+
+On the grid t_k = t0 + k·h (k = 0..n) the master reads (θ_k, ω_k) from the plant, lets the
+controller compute Mz_k on every `substeps`-th point (the controller samples at substeps·h, the
+torque is held in between), and steps the plant over [t_k, t_k+1] with Mz_k. Row k of the record
+is (t_k, θ_k, ω_k, Mz_k, θ_ref(t_k)), so Mz_k is the torque that acts from t_k on: a replay of
+`Mz[:-1]` with zero-order hold reproduces the run.
+
+A run always returns what it recorded: Ctrl-C (SIGINT) stops after the current step, a plant that
+refuses a step (FMU status not OK) stops the run with the reason in `RunResult.message`, and the
+plant is closed (FMU terminated and freed) in every case.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .plants import PlantStepError
+
+RECORD_DTYPE = np.dtype([("time", "f8"), ("theta", "f8"), ("omega", "f8"), ("Mz", "f8"),
+                         ("theta_ref", "f8")])
+COMPLETED, INTERRUPTED, FAILED = "completed", "interrupted", "failed"
+
+
+@dataclass
+class RunResult:
+    data: np.ndarray            # structured array, RECORD_DTYPE, one row per communication point
+    status: str                 # COMPLETED, INTERRUPTED or FAILED
+    message: str = ""
+    wall_time: float = 0.0      # [s]
+    info: dict = field(default_factory=dict)
+
+    @property
+    def completed(self) -> bool:
+        return self.status == COMPLETED
+
+
+class Progress:
+    """Progress bar on stderr: redrawn in place on a terminal, one line per 10 % otherwise."""
+
+    def __init__(self, total: int, label: str = "", stream=None, min_interval: float = 0.2):
+        self.total, self.label = max(int(total), 1), label
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.start = time.perf_counter()
+        self.min_interval, self._last, self._decile = min_interval, -math.inf, -1
+
+    def update(self, done: int, t_sim: float):
+        now = time.perf_counter()
+        frac = min(done / self.total, 1.0)
+        if self.tty:
+            if now - self._last < self.min_interval and done < self.total:
+                return
+            bar = "#" * int(30 * frac)
+            self.stream.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  t={t_sim:.3f} s  "
+                              f"wall {now - self.start:.1f} s")
+        else:
+            decile = int(10 * frac)
+            if decile == self._decile:
+                return
+            self._decile = decile
+            self.stream.write(f"{self.label} {100 * frac:5.1f}%  t={t_sim:.3f} s  "
+                              f"wall {now - self.start:.1f} s\n")
+        self._last = now
+        self.stream.flush()
+
+    def close(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+class _StopOnSigint:
+    """Turns the first Ctrl-C into a stop request checked between steps (so a step inside the FMU
+    is never torn); a second Ctrl-C raises KeyboardInterrupt as usual."""
+
+    def __init__(self):
+        self.requested = False
+        self._previous = None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        self.requested = True
+        signal.signal(signal.SIGINT, self._previous or signal.default_int_handler)
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
+def _reference(theta_ref):
+    return theta_ref if callable(theta_ref) else (lambda t, v=float(theta_ref): v)
+
+
+def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, substeps: int = 1,
+                    t0: float = 0.0, progress: bool = False, label: str = "") -> RunResult:
+    """Run controller and plant in closed loop on t0, t0 + h, ..., t0 + n h with n = round(t_end/h).
+
+    theta_ref: setpoint [rad], a number or a callable of time. controller: has `update(theta_ref,
+    theta, omega) -> Mz` and `dt == substeps * h` (checked). The plant is initialized here if it
+    is not yet and is closed on return.
+    """
+    if not (h > 0 and math.isfinite(h)):
+        raise ValueError(f"communication step must be finite and > 0, got {h!r}")
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+    if not (t_end > 0 and math.isfinite(t_end)):
+        raise ValueError(f"duration must be finite and > 0, got {t_end!r}")
+    n = int(round(t_end / h))
+    if n < 1 or not math.isclose(n * h, t_end, rel_tol=1e-9):
+        raise ValueError(f"duration {t_end!r} is not a whole number of steps h={h!r}")
+    ts = getattr(controller, "dt", None)
+    if ts is not None and not math.isclose(ts, substeps * h, rel_tol=1e-12):
+        raise ValueError(f"controller samples every {ts!r} s but the master calls it every "
+                         f"{substeps} x {h!r} s")
+    ref = _reference(theta_ref)
+    data = np.zeros(n + 1, dtype=RECORD_DTYPE)
+    rows, status, message = 0, COMPLETED, ""
+    bar = Progress(n, label) if progress else None
+    start = time.perf_counter()
+    try:
+        with _StopOnSigint() as stop:
+            plant.initialize(t0)
+            Mz = 0.0
+            for k in range(n + 1):
+                t = t0 + k * h  # multiplied, not accumulated: the grid does not drift
+                theta, omega = plant.outputs()
+                r = ref(t)
+                if k % substeps == 0:
+                    Mz = float(controller.update(r, theta, omega))
+                data[k] = (t, theta, omega, Mz, r)
+                rows = k + 1
+                if k == n:
+                    break
+                if stop.requested:
+                    status, message = INTERRUPTED, f"interrupted by Ctrl-C at t={t:.6g} s"
+                    break
+                plant.step(Mz, t, h)
+                if bar is not None:
+                    bar.update(k + 1, t + h)
+    except KeyboardInterrupt:
+        status, message = INTERRUPTED, "interrupted by Ctrl-C"
+    except PlantStepError as exc:
+        status, message = FAILED, str(exc)
+    finally:
+        plant.close()
+        if bar is not None:
+            bar.close()
+    return RunResult(data=data[:rows].copy(), status=status, message=message,
+                     wall_time=time.perf_counter() - start,
+                     info={"h": h, "substeps": int(substeps), "plant": plant.description})
+
+
+# -- CSV -------------------------------------------------------------------------------------------
+def write_csv(path, data: np.ndarray, comments: list[str] | None = None):
+    """Write a structured array as CSV: `# ` comment lines, a header row, then one row per record.
+
+    Values are written with repr(), which round-trips float64 exactly.
+    """
+    names = data.dtype.names
+    if names[0] != "time":
+        raise ValueError(f"first column must be 'time', got {names[0]!r}")
+    with open(path, "w", newline="") as fh:
+        for line in comments or []:
+            fh.write(f"# {line}\n")
+        w = csv.writer(fh)
+        w.writerow(names)
+        for row in data:
+            w.writerow([repr(float(v)) for v in row])
+
+
+def read_csv(path) -> np.ndarray:
+    """Read a CSV written by `write_csv` back into a float64 structured array."""
+    with open(path, newline="") as fh:
+        lines = [ln for ln in fh if not ln.startswith("#")]
+    reader = csv.reader(lines)
+    names = next(reader)
+    rows = [tuple(float(v) for v in r) for r in reader if r]
+    return np.array(rows, dtype=[(n, "f8") for n in names])
+
+
+def read_csv_comments(path) -> list[str]:
+    with open(path) as fh:
+        return [ln[2:].rstrip("\n") for ln in fh if ln.startswith("# ")]

@@ -1,0 +1,296 @@
+"""Plants the co-simulation master can drive: the FEM pendulum FMU through fmpy, and the rigid ODE.
+
+Both have the same interface, so one master loop runs either:
+
+    plant.initialize(t0)          set up, leave initialization; idempotent
+    plant.outputs() -> (θ, ω)     current angle [rad] and rate [rad/s]
+    plant.step(Mz, t, h)          hold torque Mz [N m] over [t, t + h]; raises PlantStepError
+    plant.rigid_properties()      m, I, ℓ, g of the pendulum (for model-based controllers)
+    plant.close()                 release everything; idempotent
+    plant.description             one line for logs and plots
+
+`FMUPlant` does not import `fmu_pendulum` unless it must compute the mass properties itself, so a
+master process runs the FMU's packaged copy of the model, as any other importer would.
+"""
+from __future__ import annotations
+
+import atexit
+import functools
+import math
+import shutil
+from ctypes import byref
+
+FMU_NAME_THETA, FMU_NAME_OMEGA, FMU_NAME_TORQUE = "theta", "omega", "Mz"
+# names of the mass properties if the FMU exposes them (calculated parameters or outputs)
+FMU_MASS_NAMES = ("mass", "inertia", "l_com")
+
+FMI2_ERROR = 3  # fmi2Status: OK 0, Warning 1, Discard 2, Error 3, Fatal 4
+
+
+class PlantStepError(RuntimeError):
+    """A plant refused a communication step (FMU status not OK, or the model raised)."""
+
+
+class RigidPlant:
+    """The rigid ODE I θ'' = Mz − m g ℓ sin θ (fmu_pendulum.rigid) behind the plant interface."""
+
+    def __init__(self, props, theta0: float = 0.0, omega0: float = 0.0):
+        from fmu_pendulum.rigid import RigidPendulum
+
+        self.props = props
+        self.model = RigidPendulum(props, theta0, omega0)
+        self.description = (f"rigid ODE (m={props.mass:.6g} kg, I={props.inertia:.6g} kg m^2, "
+                            f"l={props.l_com:.6g} m, g={props.g:.6g} m/s^2)")
+
+    def initialize(self, t0: float = 0.0):
+        if self.model.t == 0.0:
+            self.model.t = float(t0)
+
+    def outputs(self):
+        return self.model.theta, self.model.omega
+
+    def step(self, Mz: float, t: float, h: float):
+        if not math.isclose(t, self.model.t, rel_tol=0.0, abs_tol=1e-9 * max(1.0, abs(t))):
+            raise PlantStepError(f"communication point {t!r} does not match plant time "
+                                 f"{self.model.t!r}")
+        try:
+            self.model.step(Mz, h)
+        except ValueError as exc:
+            raise PlantStepError(f"rigid plant refused the step at t={t:.6g} s: {exc}") from exc
+        self.model.t = t + h  # no drift of the plant clock against the master's grid
+
+    def rigid_properties(self):
+        return self.props
+
+    def close(self):
+        pass
+
+
+class FMUPlant:
+    """An FMI 2.0 co-simulation FMU (the FEM pendulum) driven through fmpy's `FMU2Slave`.
+
+    parameters: {name: value} for any parameter of the FMU (type taken from the modelDescription;
+    unknown names raise ValueError listing the valid ones; strings such as "0.06" or "false" from a
+    command line are converted to that type). The FMU's log messages are kept in `self.log` as
+    (status, category, message) and quoted when a step fails; logging_on stays True unless you
+    know the FMU reports errors without it (pythonfmu delivers nothing with logging off, so a
+    failed initialization would go unnoticed until the first step).
+
+    All instances of one .fmu share one extracted copy (kept until the process exits): the FMU's
+    Python modules are imported once per process from the first copy, so deleting it while the
+    process lives would break any import the model does later.
+    """
+
+    def __init__(self, fmu_path, parameters: dict | None = None, instance_name: str = "pendulum",
+                 logging_on: bool = True):
+        from fmpy import read_model_description
+
+        self.fmu_path = str(fmu_path)
+        self.md = read_model_description(self.fmu_path)
+        if self.md.coSimulation is None:
+            raise ValueError(f"{self.fmu_path} has no co-simulation interface")
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        for name in (FMU_NAME_THETA, FMU_NAME_OMEGA, FMU_NAME_TORQUE):
+            if name not in self.variables:
+                raise ValueError(f"{self.fmu_path} has no variable {name!r}")
+        settable = sorted(v.name for v in self.md.modelVariables if v.causality == "parameter")
+        self.parameters = {}
+        for name, value in (parameters or {}).items():
+            if name not in settable:
+                raise ValueError(f"FMU {self.md.modelName} has no parameter {name!r}; "
+                                 f"parameters are: {', '.join(settable)}")
+            self.parameters[name] = _convert(self.variables[name], value)
+        self.instance_name, self.logging_on = instance_name, logging_on
+        self.log: list[tuple[int, str, str]] = []
+        self._unzipdir = _extracted(self.fmu_path)
+        self._fmu = None
+        self._initialized = False
+        self._vr = {n: self.variables[n].valueReference
+                    for n in (FMU_NAME_THETA, FMU_NAME_OMEGA, FMU_NAME_TORQUE)}
+        shown = ", ".join(f"{k}={v}" for k, v in self.parameters.items())
+        self.description = f"FMU {self.md.modelName} ({shown or 'default parameters'})"
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def _callbacks(self):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        def logger(component, instance_name, status, category, message):
+            self.log.append((int(status), (category or b"").decode("utf-8", "replace"),
+                             (message or b"").decode("utf-8", "replace")))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:  # formats the printf-style message in C before it reaches the Python logger
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(byref(cb))
+        except Exception:  # pragma: no cover - fmpy without the proxy: messages stay unformatted
+            pass
+        return cb
+
+    def initialize(self, t0: float = 0.0):
+        if self._initialized:
+            return
+        if self._unzipdir is None:
+            raise RuntimeError("this FMU plant was closed; make a new one")
+        from fmpy.fmi2 import FMU2Slave
+
+        self._cb = self._callbacks()  # referenced for the lifetime of the instance
+        self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
+                              modelIdentifier=self.md.coSimulation.modelIdentifier,
+                              instanceName=self.instance_name)
+        try:
+            self._fmu.instantiate(callbacks=self._cb, loggingOn=self.logging_on)
+            self._fmu.setupExperiment(startTime=float(t0))
+            self._fmu.enterInitializationMode()
+            for name, value in self.parameters.items():
+                self._set(name, value)
+            self._fmu.exitInitializationMode()
+        except Exception as exc:
+            self.close()
+            raise PlantStepError(f"FMU initialization failed: {exc}{self._log_tail()}") from exc
+        self._initialized = True
+        # pythonfmu ignores the return of exit_initialization_mode, so a model that could not be
+        # built shows only as an Error in the log (and a refused first step): fail here instead
+        errors = [m for status, _, m in self.log if status >= FMI2_ERROR]
+        if errors:
+            self.close()
+            raise PlantStepError("FMU initialization failed: " + " | ".join(errors[-3:]))
+
+    def _set(self, name, value):
+        var = self.variables[name]
+        vr = [var.valueReference]
+        if var.type == "Real":
+            self._fmu.setReal(vr, [value])
+        elif var.type in ("Integer", "Enumeration"):
+            self._fmu.setInteger(vr, [value])
+        elif var.type == "Boolean":
+            self._fmu.setBoolean(vr, [value])
+        elif var.type == "String":
+            self._fmu.setString(vr, [value])
+        else:  # pragma: no cover - FMI 2 has no other scalar types
+            raise ValueError(f"cannot set {name} of type {var.type}")
+
+    def close(self):
+        fmu, self._fmu = self._fmu, None
+        if fmu is not None:
+            if self._initialized:
+                try:
+                    fmu.terminate()
+                except Exception:  # an FMU in error state may refuse; freeing is what matters
+                    pass
+            try:
+                fmu.freeInstance()
+            except Exception:
+                pass
+        self._initialized = False
+        self._unzipdir = None
+
+    def __del__(self):  # pragma: no cover - safety net only; masters call close()
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # -- stepping --------------------------------------------------------------------------------
+    def outputs(self):
+        th, om = self._fmu.getReal([self._vr[FMU_NAME_THETA], self._vr[FMU_NAME_OMEGA]])
+        return th, om
+
+    def get_real(self, names):
+        """Values of the named Real variables (e.g. extra outputs like energy)."""
+        return self._fmu.getReal([self.variables[n].valueReference for n in names])
+
+    def step(self, Mz: float, t: float, h: float):
+        from fmpy.fmi1 import FMICallException
+
+        n_log = len(self.log)
+        try:
+            self._fmu.setReal([self._vr[FMU_NAME_TORQUE]], [float(Mz)])
+            self._fmu.doStep(currentCommunicationPoint=float(t), communicationStepSize=float(h))
+        except FMICallException as exc:
+            raise PlantStepError(f"FMU step from t={t:.6g} s over h={h:.6g} s with Mz={Mz:.6g} "
+                                 f"N m failed: {exc}{self._log_tail(n_log)}") from exc
+
+    def _log_tail(self, start: int = 0) -> str:
+        msgs = [m for _, _, m in self.log[start:]][-5:]
+        return ("; FMU log: " + " | ".join(msgs)) if msgs else ""
+
+    # -- model data ------------------------------------------------------------------------------
+    def parameter_value(self, name):
+        """The value the FMU runs with: the override if given, else the modelDescription start."""
+        if name in self.parameters:
+            return self.parameters[name]
+        return _convert(self.variables[name], self.variables[name].start)
+
+    def rigid_properties(self):
+        """m, I, ℓ of the FMU's mesh: read from the FMU if it exposes them, else integrated over
+        the mesh built from the same parameters (fmu_pendulum.rigid.RigidProperties.from_mesh)."""
+        # after initialization the FMU has imported its packaged fmu_pendulum; importing it only
+        # now means this process uses that same copy rather than shadowing it with another
+        if not self._initialized:
+            raise RuntimeError("initialize the FMU before reading its mass properties")
+        from fmu_pendulum.rigid import RigidProperties
+
+        params = self.pendulum_params()
+        if all(n in self.variables for n in FMU_MASS_NAMES):
+            m, inertia, l_com = self.get_real(list(FMU_MASS_NAMES))
+            return RigidProperties(mass=m, inertia=inertia, l_com=l_com, g=params.g_eff)
+        from fmu_pendulum.geometry import make_mesh
+
+        return RigidProperties.from_mesh(make_mesh(params), params)
+
+    def pendulum_params(self):
+        """fmu_pendulum.params.PendulumParams with the FMU's geometry/material/switch values."""
+        from dataclasses import fields
+
+        from fmu_pendulum.params import PendulumParams
+
+        kwargs = {}
+        for f in fields(PendulumParams):
+            if f.name in self.variables:
+                kwargs[f.name] = self.parameter_value(f.name)
+        return PendulumParams(**kwargs).validate()
+
+    def initial_state(self):
+        """(θ0, ω0) the FMU starts from."""
+        return tuple(float(self.parameter_value(n)) if n in self.variables else 0.0
+                     for n in ("theta0", "omega0"))
+
+
+@functools.lru_cache(maxsize=None)
+def _extracted(fmu_path: str) -> str:
+    from fmpy import extract
+
+    folder = extract(fmu_path)
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
+
+
+def _convert(var, value):
+    """value (number, bool or string) as the Python type of the FMU variable."""
+    if var.type == "Real":
+        return float(value)
+    if var.type in ("Integer", "Enumeration"):
+        if isinstance(value, str):
+            value = float(value)
+        if int(value) != value:
+            raise ValueError(f"parameter {var.name} must be an integer, got {value!r}")
+        return int(value)
+    if var.type == "Boolean":
+        return _as_bool(value)
+    return str(value)
+
+
+def _as_bool(value) -> bool:
+    if isinstance(value, str):
+        v = value.strip().lower()
+        if v in ("true", "1", "yes", "on"):
+            return True
+        if v in ("false", "0", "no", "off"):
+            return False
+        raise ValueError(f"not a Boolean: {value!r}")
+    return bool(value)
