@@ -30,14 +30,18 @@ def step_metrics(t, theta, Mz, theta_ref: float, hold_window: float = 1.0,
     hold_window: the final stretch [s] over which the steady-state error is taken.
     tol: band [rad] for `settling_time_tol`, the time after which |θ − θ_ref| ≤ tol for good.
     Returns a dict with rise_time, overshoot [%], settling_time, settling_time_tol [s] (NaN if the
-    run never settles), steady_state_error [rad], peak_torque [N m].
+    run never settles; rise, overshoot and settling NaN if it never reaches 90 % of the step),
+    steady_state_error [rad], peak_torque [N m].
     """
     t, theta, Mz = (np.asarray(a, dtype=float) for a in (t, theta, Mz))
     step = theta_ref - theta[0]
     if step == 0.0:
         raise ValueError("the run starts at the setpoint: no step to measure")
     y = (theta - theta[0]) / step  # normalised so that the sign of the step does not matter
-    info = control.step_info(y, t, yfinal=1.0, SettlingTimeThreshold=settling_threshold)
+    try:
+        info = control.step_info(y, t, yfinal=1.0, SettlingTimeThreshold=settling_threshold)
+    except IndexError:  # python-control cannot cope with a response that never reaches 90 %
+        info = {"RiseTime": math.nan, "Overshoot": math.nan, "SettlingTime": math.nan}
     err = np.abs(theta - theta_ref)
     hold = t >= t[-1] - hold_window
     outside = np.nonzero(err > tol)[0]
