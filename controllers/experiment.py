@@ -293,8 +293,10 @@ def run_experiment(cfg: Config, log=print) -> tuple[list[ControllerRun], int]:
                 f"FMU {cfg.fmu} parameters {cfg.fmu_params or 'default'}"]
     for r in runs:
         comments.append(f"{r.name}: status {r.fem.status} {r.fem.message}".rstrip())
-        comments.append(f"{r.name}: saturation {r.u_max!r} N m; m {r.props.mass!r} kg, "
-                        f"I {r.props.inertia!r} kg m^2, l {r.props.l_com!r} m, g {r.props.g!r}")
+        p = r.props
+        comments.append(f"{r.name}: saturation {float(r.u_max)!r} N m; m {float(p.mass)!r} kg, "
+                        f"I {float(p.inertia)!r} kg m^2, l {float(p.l_com)!r} m, "
+                        f"g {float(p.g)!r} m/s^2")
     write_csv(csv_path, table, comments)
     log(f"wrote {csv_path}")
     if cfg.plot and runs:
