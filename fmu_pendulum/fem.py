@@ -76,9 +76,11 @@ class FEMState:
     theta: float         # unwrapped rigid proxy angle
     Mz_last: float
     work: float          # work done by the drive torque since the start [J]
+    geo_rot: float = 0.0  # geometric stiffness along the rigid rotation at the end of the step
 
     def copy(self) -> "FEMState":
-        return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last, self.work)
+        return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last,
+                        self.work, self.geo_rot)
 
 
 class FEMPendulum:
@@ -387,9 +389,10 @@ class FEMPendulum:
             rn = r.FV().NumPy()
             xc = self._X + u[:nV]
             Mx = self._M @ xc
-            # slope of the residual along the rigid rotation: inertia c·I plus the geometric
-            # stiffness of the current stress, ½∫h tr(S C) ≈ ½ f_int·x (virial of f_int)
-            rot_slope = c * float(xc @ Mx) + 0.5 * float(rn[:nV] @ xc)
+            # geometric stiffness along the rotation, ½∫h tr(S C) ≈ ½ f_int·x (virial of the
+            # internal force); taken from the converged end of the last step, because at an
+            # unconverged iterate the stress of the elastic error swamps it
+            geo_rot = 0.5 * float(rn[:nV] @ xc)
             if torque_on:
                 self._a_follow.Apply(self.gf.vec, self._tmp2)
                 r.data += self._tmp2
@@ -419,7 +422,8 @@ class FEMPendulum:
             else:
                 # the rotated reference tangent sees the slope c·I/cos(Δθ/2) along the rotation
                 half = 0.5 * (th_new - st.theta)
-                sigma = c * float(xc @ Mx) / (math.cos(half) * rot_slope)
+                inertia = c * float(xc @ Mx)
+                sigma = inertia / (math.cos(half) * (inertia + st.geo_rot))
             self._apply_update(u, dun, sigma)
             self.stats["newton_iterations"] += 1
             err = float(np.max(np.abs(dun[:nV])))
@@ -427,7 +431,13 @@ class FEMPendulum:
                 self._trace.append((it, full, err))
             if err < opt.tol_u:
                 break
-            if not full and it >= 2 and err > opt.slow_rate * last:
+            # Judge the rate from the third iteration on: the second one typically takes back
+            # the rotation that the first picked up from the follower traction's stiffness
+            # (absent from the reference tangent) acting on the elastic error at the hinge.
+            # Near the tolerance the rate is that of round-off-sized components; the
+            # quasi-Newton finishes there in a step or two.
+            if (not full and it >= 3 and err > opt.slow_rate * last
+                    and err > 100 * opt.tol_u):
                 full = True
                 self.stats["full_newton_steps"] += 1
             elif full and it >= 3 and err > last:
@@ -448,7 +458,7 @@ class FEMPendulum:
                 f_t = Mz * self._f_fixed
             work += float(f_t @ (u[:nV] - uo[:nV]))
         theta_new = _unwrap(st.theta, self._proxy_angle(u))
-        self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work)
+        self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot)
 
     # ------------------------------------------------------------------ helpers
     def _rigid_increment(self, th, om, Mz, dt) -> float:
