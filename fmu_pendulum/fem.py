@@ -35,6 +35,7 @@ from ngsolve import (BilinearForm, CF, Cof, FESpace, GridFunction, Grad, Id, Inn
 from .geometry import HINGE, make_mesh
 from .material import NeoHookean
 from .params import PendulumParams
+from .quadrature import QuadratureGradient
 from .rigid import RigidProperties
 
 ngs.SetNumThreads(1)  # one thread: bit-for-bit reproducible assembly and solves
@@ -149,9 +150,8 @@ class FEMPendulum:
         F_mid = Id(2) + 0.5 * (Grad(u) + Grad(un))
         C_avg = 0.5 * (Fn1.trans * Fn1 + Fn.trans * Fn)
         P = F_mid * mat.pk2(C_avg)
-        self._a_int = BilinearForm(self.X, nonassemble=True)
-        self._a_int += self._cf(h * InnerProduct(P, Grad(w))) * dx
-        self._a_int += hinge
+        # the residual evaluates the same force vectorized at the quadrature points
+        self._quad = QuadratureGradient(self.mesh, self.V, int(p.order))
 
         # follower traction at the midpoint configuration, t0 = p0 ω(X) cof(F_mid) N
         N = specialcf.normal(2)
@@ -165,7 +165,7 @@ class FEMPendulum:
         # exact tangent (fallback only): the same residual plus the inertia term
         self._c_mass = Parameter(1.0)  # 2/dt²
         self._a_tangent = BilinearForm(self.X)
-        self._a_tangent += self._cf(h * InnerProduct(P, Grad(w))) * dx
+        self._a_tangent += self._cf(h * InnerProduct(P, Grad(w))) * dx(intrules=self._quad.rules)
         self._a_tangent += self._c_mass * p.rho_area * InnerProduct(u, w) * dx
         self._a_tangent += hinge
         if p.follower:
@@ -189,8 +189,9 @@ class FEMPendulum:
             kap = self._kappa
             a = BilinearForm(self.X, symmetric=True)
             eps_u, eps_w = Sym(Grad(u)), Sym(Grad(w))
-            a += (2.0 / dt ** 2 * p.rho_area * InnerProduct(u, w)
-                  + 0.5 * p.thickness * InnerProduct(mat.hooke(eps_u), eps_w)) * dx
+            a += 2.0 / dt ** 2 * p.rho_area * InnerProduct(u, w) * dx
+            a += 0.5 * p.thickness * InnerProduct(mat.hooke(eps_u), eps_w) \
+                * dx(intrules=self._quad.rules)
             a += kap * (u[0] * mx + u[1] * my + w[0] * lx + w[1] * ly) * ds(HINGE)
             a.Assemble()
             inv = a.mat.Inverse(self.X.FreeDofs(), inverse="sparsecholesky")
@@ -211,6 +212,8 @@ class FEMPendulum:
             lf.Assemble()
             return lf.vec.FV().NumPy()[: self.nV].copy()
 
+        # hinge constraint rows ∫ w_x ds, ∫ w_y ds
+        self._hinge = np.vstack([assemble(w[0], ds(HINGE)), assemble(w[1], ds(HINGE))])
         # best-fit rotation (tutorial proxy): s = ∫ X × u, c = ∫ X·(X + u), θ = atan2(s, c)
         self._s_vec = assemble(x * w[1] - y * w[0], dx)
         self._c_vec = assemble(x * w[0] + y * w[1], dx)
@@ -233,6 +236,7 @@ class FEMPendulum:
         M = sp.csr_matrix((np.asarray(vals), (np.asarray(rows), np.asarray(cols))),
                           shape=(self.X.ndof, self.X.ndof))
         self._M = M[: self.nV, : self.nV].tocsr()
+        self._MX = self._M @ self._X
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -283,9 +287,7 @@ class FEMPendulum:
         st = self._state
         vV = st.v[: self.nV]
         kin = 0.5 * float(vV @ (self._M @ vV))
-        self._u_old[:] = st.u
-        Fo = Id(2) + Grad(self.gf_old.components[0])
-        strain = self.p.thickness * Integrate(self.material.energy(Fo.trans * Fo), self.mesh)
+        strain = self._strain_energy(st.u)
         grav = 0.0
         if self._f_grav is not None:
             grav = -float(self._f_grav @ (self._X + st.u[: self.nV]))
@@ -384,19 +386,24 @@ class FEMPendulum:
         last = math.inf
         full = False
         r = self._tmp
+        self._begin_step(uo)
+        rn = r.FV().NumPy()
+        kap = self._kappa
         for it in range(1, opt.max_iter + 1):
-            self._a_int.Apply(self.gf.vec, r)
-            rn = r.FV().NumPy()
+            rn[:nV] = self._internal_force(u)
             xc = self._X + u[:nV]
-            Mx = self._M @ xc
+            Mu = self._M @ u[:nV]
+            Mx = self._MX + Mu
             # geometric stiffness along the rotation, ½∫h tr(S C) ≈ ½ f_int·x (virial of the
             # internal force); taken from the converged end of the last step, because at an
             # unconverged iterate the stress of the elastic error swamps it
             geo_rot = 0.5 * float(rn[:nV] @ xc)
+            rn[:nV] += kap * (self._hinge.T @ u[nV:nV + 2])   # hinge reaction Bᵀλ
+            rn[nV:nV + 2] = kap * (self._hinge @ u[:nV])      # hinge constraint B u
             if torque_on:
                 self._a_follow.Apply(self.gf.vec, self._tmp2)
-                r.data += self._tmp2
-            rn[:nV] += c * (self._M @ u[:nV] - Mv)
+                rn += self._tmp2.FV().NumPy()
+            rn[:nV] += c * (Mu - Mv)
             rn -= f_const
             if full:
                 self._c_mass.Set(c)
@@ -429,7 +436,9 @@ class FEMPendulum:
             err = float(np.max(np.abs(dun[:nV])))
             if self._trace is not None:
                 self._trace.append((it, full, err))
-            if err < opt.tol_u:
+            # stop when the update, or the error left after it (err · contraction rate), is
+            # below the tolerance; the latter saves the last, confirming iteration
+            if err < opt.tol_u or (it >= 2 and err * err < 0.1 * opt.tol_u * last):
                 break
             # Judge the rate from the third iteration on: the second one typically takes back
             # the rotation that the first picked up from the follower traction's stiffness
@@ -459,6 +468,40 @@ class FEMPendulum:
             work += float(f_t @ (u[:nV] - uo[:nV]))
         theta_new = _unwrap(st.theta, self._proxy_angle(u))
         self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot)
+
+    # ------------------------------------------------------------------ elastic force
+    def _begin_step(self, uo):
+        """Cache F_n and C_n at the quadrature points for the step from uo."""
+        H = self._quad.gradient(uo[: self.nV])
+        g00, g01, g10, g11 = 1.0 + H[0], H[1], H[2], 1.0 + H[3]
+        self._old_qp = (g00, g01, g10, g11,
+                        g00 * g00 + g10 * g10, g00 * g01 + g10 * g11, g01 * g01 + g11 * g11)
+
+    def _strain_energy(self, u) -> float:
+        """h ∫ W(C) dx with the quadrature of the elastic force (so that the energy the scheme
+        conserves is the one reported)."""
+        H = self._quad.gradient(u[: self.nV])
+        f00, f01, f10, f11 = 1.0 + H[0], H[1], H[2], 1.0 + H[3]
+        W = self.material.energy_components(f00 * f00 + f10 * f10, f00 * f01 + f10 * f11,
+                                            f01 * f01 + f11 * f11)
+        return self.p.thickness * float(self._quad.weights @ W)
+
+    def _internal_force(self, u) -> np.ndarray:
+        """h ∫ F_mid S(C_avg) : ∇w dx for the step from the cached u_n to u (V block)."""
+        H = self._quad.gradient(u[: self.nV])
+        f00, f01, f10, f11 = 1.0 + H[0], H[1], H[2], 1.0 + H[3]
+        g00, g01, g10, g11, c11, c12, c22 = self._old_qp
+        s11, s12, s22 = self.material.pk2_components(
+            0.5 * (f00 * f00 + f10 * f10 + c11), 0.5 * (f00 * f01 + f10 * f11 + c12),
+            0.5 * (f01 * f01 + f11 * f11 + c22))
+        m00, m01, m10, m11 = 0.5 * (f00 + g00), 0.5 * (f01 + g01), 0.5 * (f10 + g10), \
+            0.5 * (f11 + g11)
+        P = np.empty_like(H)
+        P[0] = m00 * s11 + m01 * s12
+        P[1] = m00 * s12 + m01 * s22
+        P[2] = m10 * s11 + m11 * s12
+        P[3] = m10 * s12 + m11 * s22
+        return self.p.thickness * self._quad.integrate_against_gradient(P)
 
     # ------------------------------------------------------------------ helpers
     def _rigid_increment(self, th, om, Mz, dt) -> float:

@@ -18,6 +18,7 @@ from ngsolve import (BilinearForm, CF, GridFunction, InnerProduct, LinearForm, S
 from .geometry import HINGE
 from .material import NeoHookean
 from .params import PendulumParams
+from .quadrature import elastic_rules
 
 
 def _csr(mat, n):
@@ -43,7 +44,8 @@ def assemble(mesh, p: PendulumParams, energy_thickness: float | None = None) -> 
     V = VectorH1(mesh, order=int(p.order))
     u, w = V.TnT()
     k = BilinearForm(V, symmetric=False)
-    k += h_e * InnerProduct(mat.hooke(Sym(Grad(u))), Sym(Grad(w))) * dx
+    k += h_e * InnerProduct(mat.hooke(Sym(Grad(u))), Sym(Grad(w))) \
+        * dx(intrules=elastic_rules(mesh, p.order))
     k.Assemble()
     m = BilinearForm(V)
     m += p.rho_area * InnerProduct(u, w) * dx

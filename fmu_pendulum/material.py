@@ -8,6 +8,7 @@ the thickness h (the tutorial forgot that factor and was 1/h too stiff).
 """
 from __future__ import annotations
 
+import numpy as np
 from ngsolve import Det, Id, Inv, log, sqrt
 
 from .params import PendulumParams
@@ -41,6 +42,22 @@ class NeoHookean:
         s = self.cauchy(F)
         sxx, syy, sxy = s[0, 0], s[1, 1], s[0, 1]
         return sqrt(sxx * sxx + syy * syy - sxx * syy + 3 * sxy * sxy)
+
+    def pk2_components(self, C11, C12, C22):
+        """S(C) at many points at once (NumPy arrays): returns (S11, S12, S22).
+
+        The same law as `pk2`, for the vectorized residual of the full model."""
+        det = C11 * C22 - C12 * C12
+        f = self.mu * det ** (-self.beta) / det  # μ det^(−β) C⁻¹ = f · adj(C)
+        return self.mu - f * C22, f * C12, self.mu - f * C11
+
+    def energy_components(self, C11, C12, C22):
+        """W(C) at many points at once (NumPy arrays), the same law as `energy`."""
+        tr = C11 + C22 - 2.0
+        det = C11 * C22 - C12 * C12
+        if abs(self.beta) < _BETA_ZERO:
+            return self.mu / 2 * (tr - np.log(det))
+        return self.mu / 2 * tr + self.mu / (2 * self.beta) * (det ** (-self.beta) - 1.0)
 
     def hooke(self, eps):
         """Linearized stress λ* tr(ε) I + 2 μ ε, the tangent of S at C = I."""

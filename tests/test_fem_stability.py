@@ -2,10 +2,12 @@
 
 The tutorial's plain Newmark loses Newton convergence at t ≈ 2.2 s in the swing from horizontal at
 dt 0.01 (benchmarks/stability.py reproduces it). The energy–momentum step conserves angular
-momentum exactly and energy up to the Newton tolerance; measured on the coarse mesh: swing from
-π/2, 10 s: |ΔE|/(m g ℓ) ≈ 1e-10; spin at 20 rad/s, 5 s: |ΔE|/E ≈ 1e-10, |ΔL|/L ≈ 2e-11.
-The issue's bounds are 1 %; the tighter 1e-7 checks conservation to solver tolerance
-(tol_u = 1e-10 m on a 0.3 m body over ~1e3 steps).
+momentum exactly and energy up to the Newton error. Newton stops once the error left after the
+last update (|Δu|²/|Δu_prev|) is below the tolerance, which saves a third of the iterations; the
+energy then drifts by ~1e-10 of m g ℓ per step (measured on the coarse mesh: swing from π/2,
+10 s: |ΔE|/(m g ℓ) = 3.6e-7; iterating every step to |Δu| < 1e-10 m instead gives 3e-10;
+spin at 20 rad/s, 5 s: |ΔE|/E ≈ 1e-10, |ΔL|/L ≈ 2e-11). The issue's bounds are 1 %; the tighter
+SOLVER_BOUND checks conservation to the Newton error over ~1e3 steps.
 """
 import math
 
@@ -14,7 +16,7 @@ from fmu_pendulum import FEMPendulum, PendulumParams
 from fem_helpers import COARSE
 
 ISSUE_BOUND = 1e-2
-SOLVER_BOUND = 1e-7
+SOLVER_BOUND = 1e-6
 
 
 def test_swing_from_horizontal_10s():

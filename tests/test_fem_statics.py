@@ -37,14 +37,37 @@ def test_dynamic_model_internal_force_carries_thickness(model):
     """The integrator's own elastic force equals h·K·u for a small displacement."""
     ops = linear.assemble(model.mesh, P)
     u = linear.static_sag(ops).vec.FV().NumPy().copy()
-    nV = model.nV
-    model._u_old[:] = 0.0
-    model._u[:] = 0.0
-    model._u[:nV] = u
-    model._u_old[:nV] = u
-    r = model._tmp
-    model._a_int.Apply(model.gf.vec, r)
-    f = r.FV().NumPy()[:nV]
+    model._begin_step(u)
+    f = model._internal_force(u)
     ku = ops.K @ u
     # relative difference is the Neo-Hookean nonlinearity at strain ~1e-7
     assert np.linalg.norm(f - ku) <= 1e-5 * np.linalg.norm(ku)
+
+
+def test_vectorized_force_equals_ngsolve_form(model):
+    """The residual's vectorized Neo-Hookean force is the NGSolve form of the same law."""
+    from ngsolve import BilinearForm, Grad, GridFunction, Id, InnerProduct, dx
+
+    V = model.V
+    rng = np.random.default_rng(1)
+    u_old = np.zeros(model.X.ndof)
+    u_new = np.zeros(model.X.ndof)
+    rot = model._rotate_V(model._X, np.cos(2.0), np.sin(2.0)) - model._X
+    u_old[: model.nV] = rot + 1e-6 * rng.standard_normal(model.nV)
+    u_new[: model.nV] = rot + 1e-6 * rng.standard_normal(model.nV)
+    model._begin_step(u_old)
+    f = model._internal_force(u_new)
+
+    g_old, g_new = GridFunction(V), GridFunction(V)
+    g_old.vec.FV().NumPy()[:] = u_old[: model.nV]
+    u, w = V.TnT()
+    F1, F0 = Id(2) + Grad(u), Id(2) + Grad(g_old)
+    Pcf = (Id(2) + 0.5 * (Grad(u) + Grad(g_old))) * model.material.pk2(
+        0.5 * (F1.trans * F1 + F0.trans * F0))
+    a = BilinearForm(V, nonassemble=True)
+    a += P.thickness * InnerProduct(Pcf, Grad(w)) * dx(intrules=model._quad.rules)
+    g_new.vec.FV().NumPy()[:] = u_new[: model.nV]
+    r = g_new.vec.CreateVector()
+    a.Apply(g_new.vec, r)
+    ref = r.FV().NumPy()
+    assert np.linalg.norm(f - ref) <= 1e-10 * np.linalg.norm(ref)
