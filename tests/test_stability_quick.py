@@ -1,0 +1,64 @@
+"""The cheap cases of the stress suite (benchmarks/stability.py) as tests, with the suite's bounds.
+
+Same worker and same pass/fail rule as the suite, shortened horizons, coarse mesh maxh = 0.06
+(1884 dofs). The coarse mesh is enough for what is asserted: energy and angular-momentum
+conservation and Newton robustness are properties of the time scheme, and the coarse mesh has
+the same material and the same rigid-body motion (the full suite repeats every case on the
+default mesh, see docs/benchmarks.md). Each case costs 1–5 s.
+"""
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+_BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+sys.path.insert(0, str(_BENCH))
+_spec = importlib.util.spec_from_file_location("bench_stability", _BENCH / "stability.py")
+stability = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(stability)
+
+COARSE = 0.06
+CASES = {c["case"]: c for c in stability.cases(quick=True, tutorial=False)}
+
+
+def _run(name, **override):
+    c = dict(CASES[name], maxh=COARSE, **override)
+    r = stability.worker(c)
+    ok, why = stability.verdict(c, r)
+    return c, r, ok, why
+
+
+def test_swing_from_horizontal_survives_where_tutorial_fails():
+    # 3 s covers t ≈ 2.2 s, where the tutorial's Newmark scheme loses Newton convergence
+    c, r, ok, why = _run("swing60", t_end=3.0)
+    assert ok, why
+    assert r["newton_failures"] == 0 and r["t_sim"] == pytest.approx(3.0)
+    assert r["max_abs_theta"] <= math.pi / 2 + 1e-3
+
+
+@pytest.mark.parametrize("name,t_end", [("spin20", 1.0), ("spin100_dtmax", 1.0)])
+def test_free_spin_conserves_energy_and_momentum(name, t_end):
+    # spin100_dtmax: 100 rad/s at the default dt_max, i.e. several radians per step
+    c, r, ok, why = _run(name, t_end=t_end)
+    assert ok, why
+    assert r["L_drift_rel"] <= stability.MOMENTUM_TOL
+    assert r["energy_drift_rel"] <= stability.ENERGY_TOL
+
+
+def test_torque_steps_energy_balance():
+    # ±10 N m every 0.1 s, ω up to 21 rad/s. With dt_max 0.01 θ meets 1e-3 (measured 7.5e-5 on
+    # this mesh); at the default dt_max 0.04 only the energy balance holds (θ error 8e-3)
+    c, r, ok, why = _run("torque_steps10_dt0.01", t_end=0.6)
+    assert ok, why
+    assert r["max_theta_err_rigid"] <= c["theta_rigid_tol"]
+    c, r, ok, why = _run("torque_steps10", t_end=0.6)
+    assert r["newton_failures"] == 0 and r["energy_drift_rel"] <= stability.ENERGY_TOL
+
+
+@pytest.mark.parametrize("H,t_end", [(1e-4, 0.01), (0.1, 1.0)])
+def test_communication_step_extremes(H, t_end):
+    c, r, ok, why = _run(f"comm_H{H:g}", t_end=t_end)
+    assert ok, why
+    assert r["max_theta_err_rigid"] <= 1e-4
