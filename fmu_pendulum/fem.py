@@ -64,6 +64,7 @@ class SolverOptions:
     max_iter: int = 25          # iterations per attempt
     slow_rate: float = 0.3      # quasi-Newton contraction above this switches to full Newton
     max_halvings: int = 6       # a failing step is split into at most 2**max_halvings sub-steps
+    dtheta_max: float = 0.2     # largest rotation per internal step of advance() [rad]
     compile: bool = True        # compile the coefficient-function trees (Compile())
     realcompile: bool = False   # compile them to machine code (needs ngscxx, costs seconds once)
 
@@ -332,11 +333,17 @@ class FEMPendulum:
         self.stats["steps"] += 1
 
     def advance(self, Mz: float, H: float, dt_max: float):
-        """Advance by H in ⌈H/dt_max⌉ equal internal steps that land exactly on t + H; atomic."""
+        """Advance by H in n equal internal steps that land exactly on t + H; atomic.
+
+        n = ⌈H/dt_max⌉, raised so that the pendulum turns by at most `options.dtheta_max` per
+        internal step (predicted from ω and the rigid α): the time error grows with the
+        rotation per step, so fast spins get the steps they need and slow swings keep dt_max.
+        """
         Mz, H = _check_inputs(Mz, H)
         if not (math.isfinite(dt_max) and dt_max > 0):
             raise ValueError(f"dt_max must be finite and > 0, got {dt_max!r}")
-        n = max(1, math.ceil(H / dt_max - 1e-9))
+        turn = abs(self.omega) * H + 0.5 * abs(self.rigid.alpha(self.theta, Mz)) * H * H
+        n = max(1, math.ceil(H / dt_max - 1e-9), math.ceil(turn / self.opt.dtheta_max))
         t_end = self._state.t + H
         start = self._state.copy()
         try:
