@@ -73,3 +73,25 @@ def test_spin_up_energy_balance():
     d05 = abs(m.angular_momentum() - 2.0) / 2.0
     assert d10 < 1e-2
     assert d05 < d10 / 8  # fourth order gives 16
+
+
+def test_advance_refines_internal_steps_for_fast_rotation():
+    """advance() limits the turn per internal step: a spin-up to 50 rad/s through 0.04 s
+    communication steps stays as accurate as the slow scenes (measured 7.5e-4 rad after
+    2.2 s, against 0.39 rad with dt_max alone)."""
+    from fmu_pendulum import SolverOptions
+
+    def spin_up(dtheta_max):
+        m = FEMPendulum(PendulumParams(gravity=False, maxh=COARSE),
+                        options=SolverOptions(scheme="suzuki4", dtheta_max=dtheta_max))
+        n = 55  # 2.2 s at 1 N·m: up to 50 rad/s
+        for _ in range(n):
+            m.advance(1.0, 0.04, 0.04)
+        exact = 0.5 / m.rigid.inertia * (n * 0.04) ** 2
+        return abs(m.theta - exact), m.stats["steps"]
+
+    err, steps = spin_up(0.2)
+    err_coarse, steps_coarse = spin_up(math.inf)
+    assert steps_coarse == 55 and steps > 4 * steps_coarse
+    assert err <= 1e-3
+    assert err_coarse > 100 * err
