@@ -4,11 +4,13 @@
 
 Only the package's *.py files are staged (no caches, no repository files), the slave module
 fmu_pendulum/fmu_slave.py becomes the FMU's entry module, and the archive's file list is
-checked against what the FMU may contain before the path is printed.
+checked against what the FMU may contain before the path is printed: every module the entry
+module reaches through package imports (e.g. fidelity -> reduced -> modes) must be in it.
 """
 from __future__ import annotations
 
 import argparse
+import ast
 import shutil
 import tempfile
 import zipfile
@@ -35,6 +37,45 @@ def expected_files() -> set[str]:
     return files
 
 
+def package_imports(module: Path) -> set[str]:
+    """File names of the fmu_pendulum modules `module` imports (relative or absolute, also the
+    lazy imports inside functions)."""
+    names = set()
+    for node in ast.walk(ast.parse(module.read_text(), str(module))):
+        if isinstance(node, ast.ImportFrom):
+            mod = node.module or ""
+            if node.level == 1:
+                parts = [mod] if mod else [a.name for a in node.names]  # from . import x
+            elif mod == PACKAGE.name:
+                parts = [a.name for a in node.names]                    # from fmu_pendulum import x
+            elif mod.startswith(PACKAGE.name + "."):
+                parts = [mod.split(".")[1]]
+            else:
+                continue
+        elif isinstance(node, ast.Import):
+            parts = [a.name.split(".")[1] for a in node.names
+                     if a.name.startswith(PACKAGE.name + ".")]
+        else:
+            continue
+        names |= {f"{p.split('.')[0]}.py" for p in parts}
+    return names
+
+
+def required_modules() -> set[str]:
+    """Closure of the package imports from the entry module: what the FMU cannot run without."""
+    seen, todo = set(), [SLAVE]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        path = PACKAGE / name
+        if not path.is_file():
+            raise RuntimeError(f"fmu_pendulum/{name} is imported by the FMU but does not exist")
+        todo += sorted(package_imports(path) - seen)
+    return seen
+
+
 def build(dest: Path | str = HERE / "dist") -> Path:
     from pythonfmu import FmuBuilder
 
@@ -50,9 +91,15 @@ def build(dest: Path | str = HERE / "dist") -> Path:
                                    project_files=[stage], **OPTIONS)
     with zipfile.ZipFile(fmu) as z:
         names = set(z.namelist())
-    if names != expected_files():
-        raise RuntimeError(f"unexpected FMU content: extra {sorted(names - expected_files())}, "
-                           f"missing {sorted(expected_files() - names)}")
+    expected = expected_files()
+    if names != expected:
+        raise RuntimeError(f"unexpected FMU content: extra {sorted(names - expected)}, "
+                           f"missing {sorted(expected - names)}")
+    packaged = {n.rsplit("/", 1)[1] for n in names if n.startswith("resources/fmu_pendulum/")}
+    packaged.add(SLAVE)  # the entry module sits in resources/ itself
+    missing = required_modules() - packaged
+    if missing:
+        raise RuntimeError(f"FMU lacks modules the model imports: {sorted(missing)}")
     return Path(fmu)
 
 

@@ -12,8 +12,12 @@ FMU slave relies on (and nothing else):
     get_state(), set_state() a copy of everything the integrator needs; restoring it reproduces
                              the continuation bit for bit
     reset()                  back to (θ0, ω0) at t = 0
+    rigid                    `RigidProperties` (mass [kg], inertia [kg m²], l_com [m], g) of the
+                             model's mesh
 
-Fidelities: "full" is `FEMPendulum` itself; "rigid" is `RigidFidelity`, the rigid ODE with the
+Fidelities: "full" is `FEMPendulum` itself (nonlinear FEM); "reduced" is `ReducedPendulum`
+(floating frame + a few elastic shapes on the same mesh, `fmu_pendulum.reduced`; its step failure
+`ReducedStepFailure` is a `NewtonFailure`); "rigid" is `RigidFidelity`, the rigid ODE with the
 mass properties of the same mesh. A new fidelity registers a factory with `@register("name")`.
 
 States travel through the FMI serialization as JSON (`encode_state`/`decode_state`): dataclasses
@@ -60,6 +64,12 @@ def make_model(fidelity: str, params: PendulumParams, theta0: float = 0.0,
 def _full(params, theta0, omega0, options):
     from .fem import FEMPendulum
     return FEMPendulum(params, theta0, omega0, options)
+
+
+@register("reduced")
+def _reduced(params, theta0, omega0, options):
+    from .reduced import ReducedPendulum
+    return ReducedPendulum(params, theta0, omega0)
 
 
 # ---------------------------------------------------------------------- rigid

@@ -20,6 +20,10 @@ from pythonfmu import Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from fmu_pendulum import fidelity
+# every fidelity's modules are imported when the FMU is instantiated, not when a model is built:
+# a host may delete the extracted copy the package came from in between (fmpy.simulate_fmu
+# removes its temporary folder), and a later lazy import from it would fail
+import fmu_pendulum.reduced  # noqa: F401
 from fmu_pendulum.fem import COMPOSITIONS, NewtonFailure, SolverOptions
 from fmu_pendulum.params import PendulumParams
 
@@ -28,7 +32,9 @@ STATE_FORMAT = "FEMPendulum-state-1"
 _P = PendulumParams()
 # name: (type, default, unit, description); all fixed parameters, final at exitInitializationMode
 PARAMETERS = {
-    "fidelity": (String, fidelity.DEFAULT_FIDELITY, None, "model fidelity: full | rigid"),
+    "fidelity": (String, fidelity.DEFAULT_FIDELITY, None,
+                 "model fidelity: full (nonlinear FEM) | reduced (floating frame + elastic "
+                 "modes) | rigid (rigid ODE); all on the same mesh"),
     "scheme": (String, fidelity.DEFAULT_SCHEME, None,
                "time integrator of the full model: em2 | yoshida4 | suzuki4"),
     "dt_max": (Real, fidelity.DEFAULT_DT_MAX, "s", "largest internal step"),
@@ -59,11 +65,19 @@ LAZY = {
     "sigma_vm_max": ("Pa", "largest von Mises stress (NaN for the rigid fidelity)",
                      lambda m: m.max_von_mises()),
 }
+# mass properties of the FMU's mesh (calculated parameters, fixed once the parameters are):
+# what a model-based controller needs for the rigid model m, I, ℓ of exactly this body
+MASS_PROPERTIES = {
+    "mass": ("kg", "mass of the body (integrated over its mesh)"),
+    "inertia": ("kg.m2", "moment of inertia about the pivot (integrated over the mesh)"),
+    "l_com": ("m", "distance from the pivot to the centre of mass"),
+}
 # unit name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
 UNITS = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
          "N.m": {"kg": 1, "m": 2, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
          "Pa": {"kg": 1, "m": -1, "s": -2}, "s": {"s": 1}, "m": {"m": 1},
-         "m/s2": {"m": 1, "s": -2}, "kg/m3": {"kg": 1, "m": -3}}
+         "m/s2": {"m": 1, "s": -2}, "kg/m3": {"kg": 1, "m": -3}, "kg": {"kg": 1},
+         "kg.m2": {"kg": 1, "m": 2}}
 
 
 def escape(msg: str) -> str:
@@ -87,6 +101,7 @@ class FEMPendulum(Fmi2Slave):
         self._version = 0        # bumped on every state change; keys the lazy-output cache
         self._cache = {}
         self._units = {"Mz": "N.m", "theta": "rad", "omega": "rad/s"}
+        self._mass_cache = (None, None)  # (geometry/material values, RigidProperties) before init
 
         self.register_variable(Real("Mz", causality=Fmi2Causality.input,
                                     variability=Fmi2Variability.continuous,
@@ -108,6 +123,12 @@ class FEMPendulum(Fmi2Slave):
                                         variability=Fmi2Variability.continuous,
                                         initial=Fmi2Initial.calculated, description=desc,
                                         getter=lambda n=name: self._lazy(n)))
+        for name, (unit, desc) in MASS_PROPERTIES.items():
+            self._units[name] = unit
+            self.register_variable(Real(name, causality=Fmi2Causality.calculatedParameter,
+                                        variability=Fmi2Variability.fixed,
+                                        initial=Fmi2Initial.calculated, description=desc,
+                                        getter=lambda n=name: self._mass_property(n)))
         for name, (kind, _, unit, desc) in PARAMETERS.items():
             if unit:
                 self._units[name] = unit
@@ -149,6 +170,24 @@ class FEMPendulum(Fmi2Slave):
             self._cache = {k: v for k, v in self._cache.items() if k[0] == self._version}
             self._cache[key] = value
         return self._cache[key]
+
+    def _mass_property(self, name):
+        """m [kg], I [kg m²] or ℓ [m] of the mesh: the model's once built; before that (a read
+        in initialization mode) integrated over the mesh of the current parameter values."""
+        props = self.model.rigid if self.model is not None else None
+        if props is None:
+            key = tuple(self.par[k] for k in GEOMETRY_MATERIAL)
+            if self._mass_cache[0] != key:
+                try:
+                    from fmu_pendulum.geometry import make_mesh
+                    from fmu_pendulum.rigid import RigidProperties
+                    params = PendulumParams(**dict(zip(GEOMETRY_MATERIAL, key))).validate()
+                    self._mass_cache = (key, RigidProperties.from_mesh(make_mesh(params), params))
+                except Exception as e:  # a read must never take the FMU down
+                    self._log(f"could not compute {name}: {e}", Fmi2Status.warning)
+                    return math.nan
+            props = self._mass_cache[1]
+        return float(getattr(props, name))
 
     def _changed(self):
         self._version += 1
@@ -260,7 +299,8 @@ class FEMPendulum(Fmi2Slave):
 
     # ------------------------------------------------------------------ modelDescription
     def to_xml(self, model_options=dict()) -> Element:
-        """pythonfmu's XML plus units and the InitialUnknowns of the calculated outputs."""
+        """pythonfmu's XML plus units and the InitialUnknowns (calculated outputs and calculated
+        parameters, as FMI 2.0 section 2.2.8 requires)."""
         root = super().to_xml(model_options)
         variables = root.find("ModelVariables")
         for sv in variables.findall("ScalarVariable"):
@@ -275,6 +315,7 @@ class FEMPendulum(Fmi2Slave):
         structure = root.find("ModelStructure")
         initial = SubElement(structure, "InitialUnknowns")
         for i, sv in enumerate(variables.findall("ScalarVariable")):
-            if sv.get("causality") == "output" and sv.get("initial") == "calculated":
+            if (sv.get("causality") == "output" and sv.get("initial") == "calculated"
+                    or sv.get("causality") == "calculatedParameter"):
                 SubElement(initial, "Unknown", index=str(i + 1))
         return root

@@ -27,6 +27,8 @@ from pathlib import Path
 TESTS = Path(__file__).resolve().parent
 REPO = TESTS.parent
 MARK = "@@RESULT@@"
+# every model fidelity the FMU offers; the FMU behaviours must hold for each (issue 6)
+FIDELITIES = ("full", "reduced", "rigid")
 
 
 # ---------------------------------------------------------------------- pytest side
@@ -45,7 +47,8 @@ def built_fmu() -> str:
 def run_fmu(body: str, timeout: float = 120, fmu: str | None = None, prelude: str = "") -> dict:
     """Run `body` (Python source that assigns a JSON-able dict to `result`) in a fresh process.
 
-    The body sees FMU (path of the built .fmu), Instance, FMICallException and the fmpy module.
+    The body sees FMU (path of the built .fmu), Instance, FMICallException, extracted and the
+    fmpy module.
     `prelude` (e.g. shared function definitions) is dedented separately and runs first.
     Runs with cwd in an empty temp folder so the repository is not importable by accident.
     """
@@ -55,7 +58,7 @@ def run_fmu(body: str, timeout: float = 120, fmu: str | None = None, prelude: st
         script.write_text(
             "import json, math, sys\n"
             f"sys.path.insert(0, {str(TESTS)!r})\n"
-            "from fmu_helpers import Instance, FMICallException\n"
+            "from fmu_helpers import Instance, FMICallException, extracted\n"
             "import fmpy\n"
             f"FMU = {fmu!r}\n"
             "result = {}\n"
@@ -88,12 +91,27 @@ def _unpacked(fmu: str):
     return md, d
 
 
+def extracted(fmu: str) -> str:
+    """The one folder this process extracts the .fmu to; pass it (not the .fmu) to fmpy calls
+    that would extract their own copy, e.g. `fmpy.simulate_fmu(extracted(FMU), ...)`.
+
+    Loading the export library of two different extracted copies in one process crashes the
+    interpreter at exit intermittently ("corrupted double-linked list", SIGABRT; measured 5 of 8
+    runs of two load/step/free cycles from two folders, 0 of 8 from one folder), so every
+    instance in a driver process shares this copy.
+    """
+    return str(_unpacked(fmu)[1])
+
+
 class Instance:
     """One FMU instance in this process; `log` collects (status, message) from the FMI logger."""
 
     def __init__(self, fmu: str, name: str = "pendulum"):
         from ctypes import byref
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
+                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                               fmi2CallbackLoggerTYPE)
         from fmpy.logging import addLoggerProxy
 
         self.md, unzipdir = _unpacked(fmu)
@@ -106,6 +124,8 @@ class Instance:
         self._cb = fmi2CallbackFunctions()
         self._cb_logger = fmi2CallbackLoggerTYPE(logger)  # keep alive: C holds the pointer
         self._cb.logger = self._cb_logger
+        self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(self._cb))  # printf-format the message like a C host does
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipdir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier,

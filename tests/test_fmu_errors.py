@@ -6,24 +6,28 @@ Status codes: 0 OK, 2 Discard, 3 Error, 4 Fatal. Messages are read as a C host p
 import json
 import math
 
-from fmu_helpers import run_fmu
+import pytest
+
+from fmu_helpers import FIDELITIES, run_fmu
 
 
-def test_bad_steps_are_discarded_logged_and_lose_nothing():
-    res = run_fmu("""
-        ref = Instance(FMU, "ref"); assert ref.init(maxh=0.06) == 0
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_bad_steps_are_discarded_logged_and_lose_nothing(fidelity):
+    res = run_fmu(f"""
+        F = {fidelity!r}
+        ref = Instance(FMU, "ref"); assert ref.init(maxh=0.06, fidelity=F) == 0
         ref_traj = ref.run(0.2, 0.01, 3); ref.free()
 
-        fmu = Instance(FMU); assert fmu.init(maxh=0.06)  == 0
+        fmu = Instance(FMU); assert fmu.init(maxh=0.06, fidelity=F) == 0
         good = fmu.run(0.2, 0.01, 2)
         before = fmu.get("theta", "omega", "energy")
-        cases = {"Mz nan": dict(h=0.01, Mz=math.nan), "Mz inf": dict(h=0.01, Mz=-math.inf),
+        cases = {{"Mz nan": dict(h=0.01, Mz=math.nan), "Mz inf": dict(h=0.01, Mz=-math.inf),
                  "h zero": dict(h=0.0, Mz=0.2), "h negative": dict(h=-0.01, Mz=0.2),
                  "h nan": dict(h=math.nan, Mz=0.2), "h inf": dict(h=math.inf, Mz=0.2),
                  "t ahead": dict(h=0.01, Mz=0.2, t=fmu.t + 0.005),
                  "t behind": dict(h=0.01, Mz=0.2, t=0.0),
-                 "t nan": dict(h=0.01, Mz=0.2, t=math.nan)}
-        out = {}
+                 "t nan": dict(h=0.01, Mz=0.2, t=math.nan)}}
+        out = {{}}
         for name, kw in cases.items():
             n = len(fmu.log)
             st = fmu.step(**kw)
@@ -46,17 +50,25 @@ def test_bad_steps_are_discarded_logged_and_lose_nothing():
     assert res["continued"] is True
 
 
-def test_newton_failure_is_discarded_with_the_state_restored():
-    """1e4 N m over one 0.1 s step turns the body by ~100 rad: Newton diverges even after six
-    halvings (measured), so the step must come back as Discard with the start state."""
-    res = run_fmu("""
-        ref = Instance(FMU, "ref"); assert ref.init(maxh=0.06, dt_max=0.1) == 0
+# a finite torque the model cannot step: full — 1e4 N m over one 0.1 s step turns the body by
+# ~100 rad, Newton diverges even after six halvings (measured); reduced — 1e300 N m overflows
+# the state (a NewtonFailure subclass, or the ValueError of the NaN sub-step count, measured)
+STEP_FAILURES = {"full": (1e4, 0.1, "Newton failure"), "reduced": (1e300, 0.01, "")}
+
+
+@pytest.mark.parametrize("fidelity", sorted(STEP_FAILURES))
+def test_step_failure_is_discarded_with_the_state_restored(fidelity):
+    """The step must come back as Discard with the start state, and the run continue."""
+    Mz, h, kind = STEP_FAILURES[fidelity]
+    res = run_fmu(f"""
+        F = {fidelity!r}
+        ref = Instance(FMU, "ref"); assert ref.init(maxh=0.06, dt_max=0.1, fidelity=F) == 0
         ref_traj = ref.run(0.2, 0.01, 2); ref.free()
-        fmu = Instance(FMU); assert fmu.init(maxh=0.06, dt_max=0.1) == 0
+        fmu = Instance(FMU); assert fmu.init(maxh=0.06, dt_max=0.1, fidelity=F) == 0
         traj = fmu.run(0.2, 0.01, 1)
         before = fmu.get("theta", "omega")
         n = len(fmu.log)
-        result["status"] = fmu.step(0.1, Mz=1e4)
+        result["status"] = fmu.step({h!r}, Mz={Mz!r})
         result["msgs"] = [m for s, m in fmu.log[n:]]
         result["same"] = fmu.get("theta", "omega") == before
         traj += fmu.run(0.2, 0.01, 1)
@@ -64,7 +76,8 @@ def test_newton_failure_is_discarded_with_the_state_restored():
         fmu.free()
     """)
     assert res["status"] == 2
-    assert len(res["msgs"]) == 1 and "Newton failure" in res["msgs"][0]
+    assert len(res["msgs"]) == 1 and kind in res["msgs"][0]
+    assert res["msgs"][0].startswith("doStep discarded")
     assert "state restored to the start of the step" in res["msgs"][0]
     assert res["same"] is True and res["continued"] is True
 
@@ -83,6 +96,9 @@ BAD_PARAMETERS = [
     (dict(theta0=math.inf), "theta0 must be finite"),
     (dict(scheme="rk4"), "scheme must be one of ['em2', 'suzuki4', 'yoshida4'], got 'rk4'"),
     (dict(fidelity="bogus"), "fidelity must be one of"),
+    (dict(fidelity="reduced", nu=0.5), "nu must lie in (-1, 0.5)"),
+    (dict(fidelity="reduced", maxh=-0.01), "maxh must be > 0"),
+    (dict(fidelity="rigid", r_hole=0.07), "r_hole < r_head"),
 ]
 
 

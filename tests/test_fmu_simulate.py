@@ -7,13 +7,15 @@ from fmu_helpers import run_fmu
 def test_simulate_fmu_with_an_input_signal():
     """Mz = 0.2 N m until t = 0.105 s, then −0.2 N m. fmpy adds a communication point at the
     input event, so the run also exercises variable step sizes (0.005 around the switch); a
-    hand-written master on the same time grid with the same held inputs must match it."""
+    hand-written master on the same time grid with the same held inputs must match it.
+    simulate_fmu gets the extracted folder the hand loop uses (see fmu_helpers.extracted)."""
     res = run_fmu("""
         import numpy as np
         signal = np.array([(0.0, 0.2), (0.105, 0.2), (0.105, -0.2), (0.3, -0.2)],
                           dtype=[("time", np.float64), ("Mz", np.float64)])
-        out = fmpy.simulate_fmu(FMU, start_values={"maxh": 0.06}, input=signal, stop_time=0.2,
-                                output_interval=0.01, output=["theta", "omega", "energy"])
+        out = fmpy.simulate_fmu(extracted(FMU), start_values={"maxh": 0.06}, input=signal,
+                                stop_time=0.2, output_interval=0.01,
+                                output=["theta", "omega", "energy"])
         result["sim"] = [out["time"].tolist(), out["theta"].tolist(), out["omega"].tolist(),
                          out["energy"].tolist()]
         f = Instance(FMU); assert f.init(maxh=0.06) == 0

@@ -6,7 +6,7 @@ bit-identical, not merely close.
 """
 import pytest
 
-from fmu_helpers import run_fmu
+from fmu_helpers import FIDELITIES, run_fmu
 
 # inputs replayed after the snapshot: varying torque and irregular step sizes
 REPLAY = "[(0.3, 0.01), (-0.2, 0.02), (0.0, 0.005), (0.5, 0.015)]"
@@ -23,7 +23,7 @@ def replay({name}):
 """
 
 
-@pytest.mark.parametrize("fidelity", ["full", "rigid"])
+@pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_rollback_replays_bit_identically(fidelity):
     res = run_fmu(prelude=_replay(), body=f"""
         fmu = Instance(FMU); assert fmu.init(maxh=0.06, fidelity={fidelity!r}, theta0=0.4) == 0
@@ -61,10 +61,20 @@ def test_rollback_also_restores_the_input_and_time():
     assert res["Mz"] == 0.1 and res["old_time"] == 0 and res["new_time"] == 2
 
 
-def test_serialized_state_continues_identically_in_a_new_instance_and_process():
-    first = run_fmu(prelude=_replay(), body="""
+@pytest.mark.parametrize("fidelity", [
+    "full",
+    # measured: θ off by 1e-8 rad, ω by 5e-7 rad/s, von Mises by 2x after restoring into a
+    # second reduced model of the same parameters built in the same process (mode signs flip)
+    pytest.param("reduced", marks=pytest.mark.xfail(
+        strict=True, reason="reduced modal basis differs between builds in one process "
+                            "(modes.compute_basis: eigsh without v0, no sign convention)")),
+    "rigid"])
+def test_serialized_state_continues_identically_in_a_new_instance_and_process(fidelity):
+    # the receiving instance runs another fidelity, so restoring must rebuild the model
+    other_fidelity = FIDELITIES[(FIDELITIES.index(fidelity) + 1) % len(FIDELITIES)]
+    first = run_fmu(prelude=_replay(), body=f"""
         import base64
-        fmu = Instance(FMU); assert fmu.init(maxh=0.06, theta0=0.4) == 0
+        fmu = Instance(FMU); assert fmu.init(maxh=0.06, theta0=0.4, fidelity={fidelity!r}) == 0
         fmu.run(0.1, 0.01, 3)
         s = fmu.fmu.getFMUstate()
         data = fmu.fmu.serializeFMUstate(s)
@@ -73,8 +83,9 @@ def test_serialized_state_continues_identically_in_a_new_instance_and_process():
         result["orig"] = replay(fmu)
         fmu.free()
         # new instance in this process, initialized with other parameters: the state carries
-        # its own (maxh=0.06, theta0=0.4, fidelity full)
-        other = Instance(FMU, "other"); assert other.init(fidelity="rigid", maxh=0.06) == 0
+        # its own (maxh=0.06, theta0=0.4, its fidelity)
+        other = Instance(FMU, "other")
+        assert other.init(fidelity={other_fidelity!r}, maxh=0.06) == 0
         other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(data))
         other.t = result["t"]
         result["other"] = replay(other)
@@ -84,10 +95,10 @@ def test_serialized_state_continues_identically_in_a_new_instance_and_process():
     """)
     assert first["errors"] == []
     assert first["other"] == first["orig"]
-    assert first["params"] == ["full", 0.4]
+    assert first["params"] == [fidelity, 0.4]
     second = run_fmu(prelude=_replay(), body=f"""
         import base64
-        fmu = Instance(FMU, "fresh"); assert fmu.init(maxh=0.06, theta0=0.4) == 0
+        fmu = Instance(FMU, "fresh"); assert fmu.init(maxh=0.06, theta0=0.4) == 0  # full
         data = base64.b64decode({first["bytes"]!r})
         fmu.fmu.setFMUstate(fmu.fmu.deSerializeFMUstate(data))
         fmu.t = {first["t"]!r}

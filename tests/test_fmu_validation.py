@@ -1,7 +1,9 @@
 """The built FMU is a valid FMI 2.0 co-simulation FMU holding the package and nothing else."""
 import zipfile
 
-from fmu_helpers import built_fmu, run_fmu
+import pytest
+
+from fmu_helpers import FIDELITIES, built_fmu, run_fmu
 
 
 def test_validate_fmu_reports_no_problems():
@@ -39,6 +41,8 @@ def test_model_description_declares_interface_and_capabilities():
     assert v["scheme"][3:] == ["String", None, "yoshida4"]
     assert v["fidelity"][3:] == ["String", None, "full"]
     assert v["dt_max"][5] == "0.01"
+    for name, unit in (("mass", "kg"), ("inertia", "kg.m2"), ("l_com", "m")):
+        assert v[name] == ["calculatedParameter", "fixed", "calculated", "Real", unit, None], name
 
 
 def test_archive_holds_only_the_package_pythonfmu_and_binaries():
@@ -47,6 +51,8 @@ def test_archive_holds_only_the_package_pythonfmu_and_binaries():
     assert "resources/fmu_slave.py" in names
     assert "resources/fmu_pendulum/fem.py" in names
     assert "resources/fmu_pendulum/fidelity.py" in names
+    assert "resources/fmu_pendulum/reduced.py" in names  # fidelity="reduced" and its modes
+    assert "resources/fmu_pendulum/modes.py" in names
     allowed = ("resources/fmu_pendulum/", "resources/pythonfmu/", "binaries/")
     extra = [n for n in names if not n.startswith(allowed)
              and n not in ("modelDescription.xml", "resources/slavemodule.txt",
@@ -56,16 +62,18 @@ def test_archive_holds_only_the_package_pythonfmu_and_binaries():
     assert not [n for n in names if n.startswith("resources/") and not n.endswith((".py", ".txt"))]
 
 
-def test_fresh_process_runs_the_packaged_copy():
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_fresh_process_runs_the_packaged_copy(fidelity):
     """One step in a fresh process; the model modules come from the FMU's resources."""
-    res = run_fmu("""
+    res = run_fmu(f"""
         import os
         fmu = Instance(FMU)
-        result["init"] = fmu.init(maxh=0.06, gravity=False)
+        result["init"] = fmu.init(maxh=0.06, gravity=False, fidelity={fidelity!r})
         result["step"] = fmu.step(0.01, Mz=0.2)
         result["theta"] = fmu.get("theta")
         import fmu_pendulum, fmu_slave
-        result["files"] = [fmu_pendulum.__file__, fmu_slave.__file__]
+        result["files"] = [fmu_pendulum.__file__, fmu_slave.__file__] + sorted(
+            m.__file__ for n, m in sys.modules.items() if n.startswith("fmu_pendulum."))
         result["unzip"] = str(fmu.fmu.unzipDirectory)
         fmu.free()
     """)
@@ -73,3 +81,24 @@ def test_fresh_process_runs_the_packaged_copy():
     assert res["theta"] > 0
     for f in res["files"]:
         assert f.startswith(res["unzip"]), f
+    assert any(f.endswith("fmu_pendulum/reduced.py") for f in res["files"])  # imported eagerly
+
+
+def test_build_requires_every_module_the_fmu_imports():
+    """build_fmu.py refuses an archive that lacks a module reachable from the entry module,
+    lazy imports inside functions included (fidelity.py imports reduced.py only in its factory,
+    reduced.py imports modes.py)."""
+    import importlib.util
+
+    from fmu_helpers import REPO
+    spec = importlib.util.spec_from_file_location("build_fmu", REPO / "build_fmu.py")
+    build_fmu = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(build_fmu)
+    assert "reduced.py" in build_fmu.package_imports(REPO / "fmu_pendulum" / "fidelity.py")
+    required = build_fmu.required_modules()
+    assert {"fmu_slave.py", "fidelity.py", "fem.py", "reduced.py", "modes.py", "linear.py",
+            "rigid.py", "params.py"} <= required
+    with zipfile.ZipFile(built_fmu()) as z:
+        packaged = {n.rsplit("/", 1)[1] for n in z.namelist()
+                    if n.startswith("resources/fmu_pendulum/")}
+    assert required - {"fmu_slave.py"} <= packaged

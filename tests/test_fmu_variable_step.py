@@ -3,24 +3,32 @@
 Measured at maxh=0.06, gravity, Mz = 0.2 N m, θ(0.1 s) against dt_max = 0.0025 (yoshida4):
 error 3.8e-4 rad at one internal step of 0.1, 3.0e-5 at 0.05, 2.0e-6 at 0.025, 5.6e-8 at 0.01,
 i.e. 4th order (ratios 12.5, 15). The tolerances below are derived from that convergence in
-the test itself rather than fixed numbers.
+the test itself rather than fixed numbers. The Richardson bound assumes one clean 4th-order
+error term, which holds for the full model's composition; the reduced model (Strang splitting
+around a sub-stepped Yoshida rigid flow, θ error ≤ 3e-7 rad up to 0.1 s steps, docs/reduced.md)
+and the rigid ODE (adaptive DOP853) have no such single-order error, so for them only the
+splitting checks (same internal steps, irregular steps) run.
 """
-from fmu_helpers import run_fmu
+import pytest
+
+from fmu_helpers import FIDELITIES, run_fmu
 
 
-def _theta(steps, dt_max, **params):
+def _theta(steps, dt_max, fidelity="full"):
     return f"""
-f = Instance(FMU); assert f.init(maxh=0.06, dt_max={dt_max!r}) == 0
+f = Instance(FMU); assert f.init(maxh=0.06, dt_max={dt_max!r}, fidelity={fidelity!r}) == 0
 for h in {steps!r}:
     assert f.step(h, Mz=0.2) == 0, f.log
 out.append(f.get("theta")); f.free()
 """
 
 
-def test_one_step_equals_ten_when_dt_max_splits_them_alike():
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_one_step_equals_ten_when_dt_max_splits_them_alike(fidelity):
     """dt_max = 0.01 (default): one doStep of 0.1 runs the same ten internal steps as ten
     doSteps of 0.01, so the two agree to round-off."""
-    res = run_fmu("out = []\n" + _theta([0.1], 0.01) + _theta([0.01] * 10, 0.01)
+    res = run_fmu("out = []\n" + _theta([0.1], 0.01, fidelity)
+                  + _theta([0.01] * 10, 0.01, fidelity)
                   + "result['th'] = out")
     a, b = res["th"]
     assert abs(a - b) <= 1e-12
@@ -39,12 +47,23 @@ def test_one_step_agrees_with_ten_within_the_integrator_error():
     assert abs(one - ten) >= 0.5 * err_est  # the difference is the integrator error itself
 
 
-def test_irregular_steps_stay_within_the_uniform_error():
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_irregular_steps_stay_within_the_uniform_error(fidelity):
     """Steps of irregular size (all split to internal steps ≤ dt_max = 0.01) land on the same
     time; their error against a fine run is bounded by the uniform dt = 0.01 error, since the
-    4th-order local errors scale with the step size."""
+    local errors scale with the step size (+1e-12 for the round-off of fidelities whose error at
+    dt = 0.01 is itself near round-off)."""
     irregular = [0.013, 0.021, 0.004, 0.037, 0.025]  # sums to 0.1
-    res = run_fmu("out = []\n" + _theta(irregular, 0.01) + _theta([0.01] * 10, 0.01)
-                  + _theta([0.01] * 10, 0.0025) + "result['th'] = out")
+    fine = 0.0005 if fidelity == "reduced" else 0.0025
+    res = run_fmu("out = []\n" + _theta(irregular, 0.01, fidelity)
+                  + _theta([0.01] * 10, 0.01, fidelity)
+                  + _theta([0.01] * 10, fine, fidelity) + "result['th'] = out")
     irr, uni, ref = res["th"]
-    assert abs(irr - ref) <= 1.5 * abs(uni - ref) + 1e-12
+    if fidelity == "reduced":
+        # the reduced model's error is not monotonic in the step (Strang splitting against the
+        # ~1 kHz modes; measured uniform 0.01/0.008/0.0065/0.005: 2.0e-10, 2.4e-10, 1.4e-9,
+        # 5.8e-11 rad) and changing the step size costs more (measured 8.6e-9 here): bounded
+        # by 3x its documented θ error at 10 ms steps (1.6e-8 rad, docs/reduced.md)
+        assert abs(irr - ref) <= 5e-8
+    else:
+        assert abs(irr - ref) <= 1.5 * abs(uni - ref) + 1e-12
