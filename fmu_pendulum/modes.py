@@ -87,7 +87,11 @@ def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray]) -
         # K is positive definite on {C u = 0}; the constrained inverse is the shift-invert operator
         OPinv = spla.LinearOperator((n, n), matvec=lambda y: solver.solve(y)[:, 0], dtype=float)
         K = 0.5 * (ops.K + ops.K.T)
-        lam, V = spla.eigsh(K, k=n_modes, M=M, sigma=0.0, OPinv=OPinv, which="LM", tol=1e-12)
+        # a fixed start vector: ARPACK's default is random, which makes the basis (and so a
+        # serialized reduced state) differ between two builds of the same model
+        v0 = np.random.default_rng(0).standard_normal(n)
+        lam, V = spla.eigsh(K, k=n_modes, M=M, sigma=0.0, OPinv=OPinv, which="LM", tol=1e-12,
+                            v0=v0)
         order = np.argsort(lam)
         lam, V = lam[order], V[:, order]
         V = V / np.sqrt(np.einsum("ij,ij->j", V, M @ V))
@@ -103,10 +107,19 @@ def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray]) -
         S = S @ Y
     else:
         w2 = np.zeros(0)
-    Phi = np.column_stack([Phi_n, S])
+    Phi = _fix_signs(np.column_stack([Phi_n, S]))
     omega2 = np.concatenate([lam, w2])
     return ModalBasis(Phi=Phi, omega2=omega2, n_normal=Phi_n.shape[1],
                       frequencies=np.sqrt(lam) / (2 * np.pi))
+
+
+def _fix_signs(Phi: np.ndarray) -> np.ndarray:
+    """Each shape scaled by ±1 so that its largest entry is positive (a sign convention makes
+    the basis, and the modal coordinates, reproducible)."""
+    if Phi.shape[1] == 0:
+        return Phi
+    idx = np.argmax(np.abs(Phi), axis=0)
+    return Phi * np.sign(Phi[idx, np.arange(Phi.shape[1])])
 
 
 def _m_orthonormalize(M, Q: np.ndarray, S: np.ndarray) -> np.ndarray:
