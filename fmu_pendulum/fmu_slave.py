@@ -97,6 +97,7 @@ class FEMPendulum(Fmi2Slave):
         self.Mz = 0.0
         self.time = 0.0
         self.model = None        # built in exit_initialization_mode
+        self._dt_max = float(self.par["dt_max"])  # [s], final with the model
         self.init_error = None   # why the model could not be built
         self._version = 0        # bumped on every state change; keys the lazy-output cache
         self._cache = {}
@@ -200,6 +201,7 @@ class FEMPendulum(Fmi2Slave):
     def exit_initialization_mode(self):
         try:
             self.model = self._build(self.par)
+            self._dt_max = float(self.par["dt_max"])
             self.init_error = None
         except Exception as e:
             self.model = None
@@ -245,11 +247,12 @@ class FEMPendulum(Fmi2Slave):
             self._log(f"doStep refused: input Mz must be finite, got {self.Mz!r}; "
                       "state unchanged", Fmi2Status.discard)
             return False
-        start = self.model.get_state()
         try:
-            self.model.advance(self.Mz, step_size, float(self.par["dt_max"]))
+            # atomic for every fidelity (fidelity protocol; tests/test_fmu_errors.py checks the
+            # state bit for bit after failures), so no per-step snapshot (a reduced-model
+            # get_state is ~2 µs against an ~18 µs advance at 1 ms steps)
+            self.model.advance(self.Mz, step_size, self._dt_max)
         except Exception as e:
-            self.model.set_state(start)  # advance is atomic already; this guards the unexpected
             kind = "Newton failure" if isinstance(e, NewtonFailure) else type(e).__name__
             self._log(f"doStep discarded at t = {self.time!r}, H = {step_size!r} ({kind}: {e}); "
                       "state restored to the start of the step", Fmi2Status.discard)
@@ -280,6 +283,7 @@ class FEMPendulum(Fmi2Slave):
             self._log(f"setFMUstate failed, state unchanged: {e}", Fmi2Status.error)
             return
         self.model, self.par = model, dict(state["par"])
+        self._dt_max = float(self.par["dt_max"])
         self.time, self.Mz, self.init_error = state["time"], state["Mz"], state["init_error"]
         self._changed()
 
