@@ -61,14 +61,7 @@ def test_rollback_also_restores_the_input_and_time():
     assert res["Mz"] == 0.1 and res["old_time"] == 0 and res["new_time"] == 2
 
 
-@pytest.mark.parametrize("fidelity", [
-    "full",
-    # measured: θ off by 1e-8 rad, ω by 5e-7 rad/s, von Mises by 2x after restoring into a
-    # second reduced model of the same parameters built in the same process (mode signs flip)
-    pytest.param("reduced", marks=pytest.mark.xfail(
-        strict=True, reason="reduced modal basis differs between builds in one process "
-                            "(modes.compute_basis: eigsh without v0, no sign convention)")),
-    "rigid"])
+@pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_serialized_state_continues_identically_in_a_new_instance_and_process(fidelity):
     # the receiving instance runs another fidelity, so restoring must rebuild the model
     other_fidelity = FIDELITIES[(FIDELITIES.index(fidelity) + 1) % len(FIDELITIES)]

@@ -10,10 +10,6 @@ import pytest
 from fmu_helpers import FIDELITIES, run_fmu
 
 COARSE = dict(maxh=0.06)
-# modes.compute_basis calls eigsh without a start vector: ARPACK's random start differs from the
-# second build in a process on (signs and last bits of the modes), so two reduced models of the
-# same parameters in one process are not bit-identical and a state of one is wrong in the other
-REDUCED_BASIS_BUG = "reduced modal basis differs between builds in one process (eigsh v0)"
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
@@ -104,12 +100,7 @@ def test_rigid_fidelity_matches_rigid_reference():
     assert vm is None or np.isnan(vm)  # a rigid body has no stress: NaN (JSON null)
 
 
-@pytest.mark.parametrize("fidelity", [
-    "full",
-    # reset rebuilds the model: the second reduced build's basis differs in the last bits
-    # (sometimes the 5 steps still agree bit for bit, hence not strict)
-    pytest.param("reduced", marks=pytest.mark.xfail(strict=False, reason=REDUCED_BASIS_BUG)),
-    "rigid"])
+@pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_reset_returns_to_the_initial_state(fidelity):
     res = run_fmu(f"""
         fmu = Instance(FMU)
@@ -128,10 +119,7 @@ def test_reset_returns_to_the_initial_state(fidelity):
     assert res["errors"] == []
 
 
-@pytest.mark.parametrize("fidelity", [
-    "full",
-    pytest.param("reduced", marks=pytest.mark.xfail(strict=True, reason=REDUCED_BASIS_BUG)),
-    "rigid"])
+@pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_two_instances_in_one_process_are_independent(fidelity):
     """Two instances of the same fidelity with different parameters and inputs, interleaved,
     give exactly what each gives alone (no shared model caches between instances)."""
