@@ -50,10 +50,11 @@ def test_bad_steps_are_discarded_logged_and_lose_nothing(fidelity):
     assert res["continued"] is True
 
 
-# a finite torque the model cannot step: full — 1e4 N m over one 0.1 s step turns the body by
-# ~100 rad, Newton diverges even after six halvings (measured); reduced — 1e300 N m overflows
-# the state (a NewtonFailure subclass, or the ValueError of the NaN sub-step count, measured)
-STEP_FAILURES = {"full": (1e4, 0.1, "Newton failure"), "reduced": (1e300, 0.01, "")}
+# a finite torque the model cannot step: full — 1e7 N m over 0.01 s (advance sub-steps by
+# rotation since 6e97c06, so 1e4 N m over 0.1 s now grinds on for minutes), Newton diverges
+# after the halvings (measured 4.8 s, 1178 iterations, at maxh 0.06); reduced — 1e300 N m
+# overflows the state (a NewtonFailure subclass, or the ValueError of the NaN sub-step count)
+STEP_FAILURES = {"full": (1e7, 0.01, "Newton failure"), "reduced": (1e300, 0.01, "")}
 
 
 @pytest.mark.parametrize("fidelity", sorted(STEP_FAILURES))
