@@ -62,6 +62,17 @@ def machine_info() -> dict:
     }
 
 
+def source_hash() -> str:
+    """Hash of the model sources (fmu_pendulum/*.py) a worker ran with: other engineers edit the
+    shared tree while a long benchmark runs, and mixed versions must be visible in the results."""
+    import hashlib
+    h = hashlib.sha1()
+    for f in sorted((ROOT / "fmu_pendulum").glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:10]
+
+
 def peak_rss_mb() -> float:
     """High-water resident set size of this process [MB] (Linux reports ru_maxrss in kB)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info, peak_rss_mb, run_worker, write_csv  # noqa: E402
+from common import RESULTS, machine_info, peak_rss_mb, run_worker, source_hash, write_csv  # noqa: E402
 
 # FEM settings of the suite: the FMU defaults recommended by work_precision.py (docs/benchmarks.md).
 # fmu_pendulum.fidelity holds the FMU's own DEFAULT_DT_MAX / DEFAULT_SCHEME; they are recorded in
@@ -98,16 +98,18 @@ def cases(quick: bool, tutorial: bool = True, reduced: bool = False):
         dict(coarse, case="spin100_dtmax", gravity=False, theta0=0.0, omega0=100.0, torque="zero",
              H=DT_MAX, t_end=100 * TWO_PI / 100 * q, e_scale="kin0", theta_rigid_tol=None,
              check_L=True,
-             note=f"same spin at the default dt_max {DT_MAX} (ω·dt = {100 * DT_MAX:g} rad per "
-                  "step): stability only, the phase is wrong by design of any implicit "
-                  "midpoint-type scheme at this step (use dt_max ≤ 0.2/ω for fast spins)"),
+             note=f"same spin at the default dt_max {DT_MAX} (ω·dt_max = {100 * DT_MAX:g} rad): "
+                  "advance() caps the turn per internal step (dtheta_max 0.2 rad since 6e97c06), "
+                  "so θ − ω0 t is the same physical stretch as in spin100; not bounded"),
         dict(fem, case="spinup50", gravity=False, theta0=0.0, omega0=0.0, torque="one",
              H=DT_MAX, t_end=50 * I_NOM / 1.0 * q ** 0.5, e_scale="kin_end",
              theta_rigid_tol=1e-3,
-             note="1 N m from rest to 50 rad/s (2.2 s); energy balance E − E0 − W"),
+             note="1 N m from rest to 50 rad/s (2.2 s); energy balance E − E0 − W; advance() "
+                  "subdivides as ω grows (≤ 0.2 rad per internal step)"),
         dict(fem, case="torque_steps10", gravity=True, theta0=0.0, omega0=0.0, torque="steps10",
              H=0.1, t_end=2.0 * q ** 0.5, e_scale="kin_max", theta_rigid_tol=1e-3,
-             note="±10 N m switching every 0.1 s (= H), ω up to 23 rad/s; energy balance"),
+             note="±10 N m switching every 0.1 s (= H), α = ±226 rad/s², ω up to 21 rad/s; "
+                  "energy balance"),
     ]
     # the two fast driven cases again with an internal step resolving the motion (ω·dt ≤ 0.2):
     # at the default dt_max the rotation per step reaches 1-2 rad and θ loses accuracy (not
@@ -246,7 +248,7 @@ def worker(c: dict) -> dict:
         "steps": st.get("steps", 0), "newton_per_step": st.get("newton_iterations", 0) / max(1, st["steps"]),
         "max_theta_err_rigid": th_err, "max_abs_theta": th_abs, "t_theta_exceeds_max": t_exceed,
         "theta_end": m.theta, "theta_rigid_end": rig.theta, "omega_end": m.omega,
-        "peak_rss_mb": peak_rss_mb(),
+        "peak_rss_mb": peak_rss_mb(), "source_hash": source_hash(),
     }
 
 
@@ -294,7 +296,9 @@ def main(argv=None):
     if a.rejudge:  # re-apply the bounds to stored results without re-running
         raw = json.loads(raw_path.read_text())
         info, rows, total = raw["machine"], [], raw["total_wall_s"]
+        notes = {c["case"]: c["note"] for c in cases(a.quick, reduced=True)}
         for c, r in raw["pairs"]:
+            c = dict(c, note=notes.get(c["case"], c.get("note", "")))
             ok, why = verdict(c, r) if "energy_drift_rel" in r else (False, "worker crashed")
             rows.append(dict(c, **r, passed=ok, why=why))
         return report(rows, info, total, suffix, a)
@@ -334,6 +338,9 @@ def report(rows, info, total, suffix, a):
         "momentum_bound": f"max |L - L0| / |L0| <= {MOMENTUM_TOL:g} (free spins)",
         "theta_rigid": "exact rigid ODE with the same zero-order-held torque and the same mesh's m, I, l",
         "total_wall_s": total,
+        "model_source_hashes": ",".join(sorted({str(r.get("source_hash", "?")) for r in rows}))
+                               + " (sha1 of fmu_pendulum/*.py per worker; one value = no mixed versions; "
+                               "? = recorded before the hash was added)",
     })
     cols = ["case", "model", "passed", "why", "maxh", "order", "H", "dt_max", "t_end", "completed", "t_sim",
             "wall", "cpu", "wall_per_sim_s", "energy_scale_J", "energy_drift_rel", "L_drift_rel",

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info, peak_rss_mb, run_worker, write_csv  # noqa: E402
+from common import RESULTS, machine_info, peak_rss_mb, run_worker, source_hash, write_csv  # noqa: E402
 
 SCENE_NAMES = ("torque", "swing", "sine_gravity", "pid")
 PID_H = 0.01        # communication step of the closed-loop scene [s], as the experiment's default
@@ -174,6 +174,7 @@ def worker(cfg: dict) -> dict:
         }
         del model
     out["peak_rss_mb"] = peak_rss_mb()
+    out["source_hash"] = source_hash()
     return out
 
 
@@ -422,6 +423,9 @@ def main(argv=None):
         "default_rule": f"cheapest FEM setting with max theta error <= {THETA_TOL} rad on every scene vs both references",
         "default": default["label"] if default else "none met the tolerance",
         "total_wall_s": total,
+        "model_source_hashes": ",".join(sorted({r.get("source_hash", "?") for r in results}))
+                               + " (sha1 of fmu_pendulum/*.py per worker; one value = no mixed versions; "
+                               "? = recorded before the hash was added)",
     })
     cols = ["label", "model", "dt", "maxh", "order", "postproc", "ndof", "is_reference", "is_default",
             "all_scenes", "max_theta_err_ref", "max_omega_err_ref", "max_theta_err_rigid",

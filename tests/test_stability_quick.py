@@ -3,8 +3,9 @@
 Same worker and same pass/fail rule as the suite, shortened horizons, coarse mesh maxh = 0.06
 (1884 dofs). The coarse mesh is enough for what is asserted: energy and angular-momentum
 conservation and Newton robustness are properties of the time scheme, and the coarse mesh has
-the same material and the same rigid-body motion (the full suite repeats every case on the
-default mesh, see docs/benchmarks.md). Each case costs 1–5 s.
+the same material and the same rigid-body motion (work_precision shows θ is mesh-insensitive to
+~1e-6 rad; the full suite runs the swing, spin-up, torque-step and communication-step cases on
+the default mesh, see docs/benchmarks.md). Each case costs 1–5 s.
 """
 import importlib.util
 import math
@@ -48,8 +49,9 @@ def test_free_spin_conserves_energy_and_momentum(name, t_end):
 
 
 def test_torque_steps_energy_balance():
-    # ±10 N m every 0.1 s, ω up to 21 rad/s. With dt_max 0.01 θ meets 1e-3 (measured 7.5e-5 on
-    # this mesh); at the default dt_max 0.04 only the energy balance holds (θ error 8e-3)
+    # ±10 N m every 0.1 s, α = ±226 rad/s², ω up to 21 rad/s. With dt_max 0.01 θ meets 1e-3
+    # (measured 7.5e-5 on this mesh); at the default dt_max 0.04 the energy balance holds but θ
+    # is off by ~5e-3 rad (the suite's one accuracy failure), so only that is asserted there
     c, r, ok, why = _run("torque_steps10_dt0.01", t_end=0.6)
     assert ok, why
     assert r["max_theta_err_rigid"] <= c["theta_rigid_tol"]
