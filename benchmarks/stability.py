@@ -1,7 +1,7 @@
 """Numerical-stability stress suite: long runs, fast spins, hard torque steps, any communication step.
 
-    python benchmarks/stability.py             # full suite, ~15 min on 2 shared cores
-    python benchmarks/stability.py --quick     # short horizons, coarse mesh, ~2 min
+    python benchmarks/stability.py             # full suite, ~7 min on 2 shared cores
+    python benchmarks/stability.py --quick     # short horizons, coarse mesh, ~1.5 min
     python benchmarks/stability.py --only spin20,swing60    # a subset
 
 Every case runs in a fresh subprocess through the FMU's path, `advance(Mz, H, dt_max)` with the

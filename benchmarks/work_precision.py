@@ -1,7 +1,7 @@
 """Work-precision benchmark: error of θ and ω against cost, per integrator, step, mesh, baseline.
 
-    python benchmarks/work_precision.py            # full sweep, ~20-30 min on 2 shared cores
-    python benchmarks/work_precision.py --quick    # coarse mesh, few configurations, few minutes
+    python benchmarks/work_precision.py            # full sweep, ~10 min on 2 shared cores
+    python benchmarks/work_precision.py --quick    # coarse mesh, few configurations, ~1 min
 
 Every configuration (model, internal step dt, mesh size maxh, order) runs in a FRESH subprocess
 (peak memory = its ru_maxrss) through the four scenes: "torque" (0.2 N m, no gravity, 1 s) and
