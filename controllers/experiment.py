@@ -345,9 +345,15 @@ def build_parser() -> argparse.ArgumentParser:
     fmu.add_argument("--rebuild", action="store_true", help="rebuild the FMU first")
     fmu.add_argument("--maxh", type=float, help="FMU parameter maxh, mesh size [m]")
     fmu.add_argument("--dt-max", type=float, help="FMU parameter dt_max, largest internal step [s]")
-    fmu.add_argument("--fidelity", help="FMU parameter fidelity (full, rigid, ...)")
+    fmu.add_argument("--fidelity", default="full",
+                     help="FMU parameter fidelity: full (nonlinear FEM, the default here: the "
+                          "experiment shows the FEM in the loop), reduced (the FMU's default, "
+                          "~1000x faster), rigid")
     fmu.add_argument("--order", type=int, help="FMU parameter order, polynomial order")
-    fmu.add_argument("--scheme", help="FMU parameter scheme (em2, yoshida4, suzuki4)")
+    fmu.add_argument("--scheme", default="yoshida4",
+                     help="FMU parameter scheme (em2, yoshida4, suzuki4); yoshida4 by default "
+                          "here, the cheaper composition when the communication step (0.01 s) "
+                          "is below dt_max")
     fmu.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                      help="any FMU parameter, repeatable (e.g. --param theta0=0.1 "
                           "--param gravity=false)")

@@ -32,6 +32,7 @@ from ngsolve import (BilinearForm, CF, Cof, FESpace, GridFunction, Grad, Id, Inn
                      Integrate, LinearForm, NumberSpace, Parameter, Sym, VectorH1, ds, dx,
                      specialcf, x, y)
 
+from .errors import StepFailure
 from .geometry import HINGE, make_mesh
 from .material import NeoHookean
 from .params import PendulumParams
@@ -41,8 +42,11 @@ from .rigid import RigidProperties
 ngs.SetNumThreads(1)  # one thread: bit-for-bit reproducible assembly and solves
 
 
-class NewtonFailure(RuntimeError):
+class NewtonFailure(StepFailure):
     """The nonlinear solve of a step did not converge, even after step halving."""
+
+
+MAX_INTERNAL_STEPS = 1000  # per advance(); a step that needs more is refused, not ground through
 
 
 # Symmetric compositions of the (symmetric, second-order) energy-momentum step: fourth order in
@@ -343,6 +347,11 @@ class FEMPendulum:
         if not (math.isfinite(dt_max) and dt_max > 0):
             raise ValueError(f"dt_max must be finite and > 0, got {dt_max!r}")
         turn = abs(self.omega) * H + 0.5 * abs(self.rigid.alpha(self.theta, Mz)) * H * H
+        steps = max(H / dt_max, turn / self.opt.dtheta_max)
+        if not steps <= MAX_INTERNAL_STEPS:
+            raise NewtonFailure(f"the step would need {steps:.3g} internal steps (the pendulum "
+                                f"turns {turn:.3g} rad over H = {H!r} s with Mz = {Mz!r} N m); "
+                                f"more than {MAX_INTERNAL_STEPS} are refused")
         n = max(1, math.ceil(H / dt_max - 1e-9), math.ceil(turn / self.opt.dtheta_max))
         t_end = self._state.t + H
         start = self._state.copy()

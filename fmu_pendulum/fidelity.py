@@ -35,9 +35,13 @@ import numpy as np
 
 from .params import PendulumParams
 
-DEFAULT_FIDELITY = "full"
-DEFAULT_DT_MAX = 0.01        # [s] largest internal step; provisional until the benchmark decides
-DEFAULT_SCHEME = "yoshida4"  # provisional until the benchmark decides
+# Chosen from benchmarks/work_precision.py (README, "Benchmarks"): the cheapest FEM setting with
+# θ error ≤ 1e-4 rad on every scene is the reduced model (1.3e-7 rad from the converged full
+# FEM, 77× cheaper than the tutorial's scheme). For fidelity "full" the cheapest such setting on
+# the default mesh is suzuki4 with internal steps of 0.04 s (6.6e-5 rad).
+DEFAULT_FIDELITY = "reduced"
+DEFAULT_DT_MAX = 0.04        # [s] largest internal step
+DEFAULT_SCHEME = "suzuki4"   # composition of the full model's energy-momentum step
 
 FIDELITIES: dict[str, Callable] = {}
 

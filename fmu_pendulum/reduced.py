@@ -56,6 +56,8 @@ _Y8 = tuple(reversed(_W8)) + (1.0 - 2.0 * sum(_W8),) + _W8
 # sub-step bounds on (rate × sub-step): measured global θ error on the swing ≲ 1e-10 rad per s
 _ETA4 = 0.005
 _ETA8 = 0.1
+_MAX_RIGID_STAGES = 100_000  # per elastic step; a torque that needs more is refused
+_MAX_SPIN_FRACTION = 0.2      # |ω|/Ω₁ above which the linearized elasticity is not trusted
 
 
 class ReducedStepFailure(NewtonFailure):
@@ -318,6 +320,13 @@ class ReducedPendulum:
                 work += self._dead_potential(th0, y0, Mz) - self._dead_potential(th1, y2, Mz)
         if not (math.isfinite(th1) and math.isfinite(L1) and math.isfinite(y2.sum())):
             raise ReducedStepFailure(f"non-finite state after a step of {dt!r} s with Mz={Mz!r}")
+        # the body-frame elasticity is linearized: centrifugal softening ω²/Ω₁² must stay small
+        # (at ω = Ω₁ the linear model loses its stiffness; steel would have failed long before)
+        omega = L1 / self._I0
+        if abs(omega) > _MAX_SPIN_FRACTION * self._Om[0]:
+            raise ReducedStepFailure(
+                f"spin rate {omega:.4g} rad/s exceeds {_MAX_SPIN_FRACTION} of the first elastic "
+                f"frequency ({self._Om[0]:.4g} rad/s), beyond the linear floating-frame model")
         self._y = y2
         self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work)
         self.stats["steps"] += 1
@@ -388,6 +397,9 @@ class ReducedPendulum:
         else:
             # the moment varies with the pendulum frequency and, spinning, with the rate itself
             rate = max(math.sqrt((abs(Pc) + abs(Ps)) * iJ), abs(om0))
+            if not rate * h <= _ETA4 * _MAX_RIGID_STAGES:
+                raise ReducedStepFailure(f"rate {rate:.3g} rad/s over h = {h!r} s would need "
+                                         f"more than {_MAX_RIGID_STAGES} rigid sub-steps")
             n4 = max(1, math.ceil(rate * h / _ETA4))
             n8 = max(1, math.ceil(rate * h / _ETA8))
             key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .errors import StepFailure
 from .params import PendulumParams
 
 RTOL = 1e-12
@@ -81,10 +82,17 @@ def integrate(props: RigidProperties, y0, Mz: float, dt: float):
     """(θ, ω) after dt under constant torque Mz, to ~1e-12 relative (DOP853)."""
     if props.g == 0.0:  # closed form: constant angular acceleration
         a = Mz / props.inertia
-        return y0[0] + y0[1] * dt + 0.5 * a * dt * dt, y0[1] + a * dt
+        th, om = y0[0] + y0[1] * dt + 0.5 * a * dt * dt, y0[1] + a * dt
+        if not (math.isfinite(th) and math.isfinite(om)):
+            raise StepFailure(f"rigid state overflows over dt = {dt!r} with Mz = {Mz!r}")
+        return th, om
     sol = solve_ivp(lambda t, s: (s[1], props.alpha(s[0], Mz)), (0.0, dt), y0,
                     method="DOP853", rtol=RTOL, atol=ATOL)
-    return float(sol.y[0, -1]), float(sol.y[1, -1])
+    th, om = float(sol.y[0, -1]), float(sol.y[1, -1])
+    if not (sol.success and math.isfinite(th) and math.isfinite(om)):
+        raise StepFailure(f"rigid ODE integration failed over dt = {dt!r} with Mz = {Mz!r}: "
+                          f"{sol.message}")
+    return th, om
 
 
 def simulate(props: RigidProperties, theta0: float, omega0: float, torque, t_grid):

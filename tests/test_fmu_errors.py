@@ -143,7 +143,7 @@ def test_percent_in_a_message_reaches_a_c_host_unmangled():
 
 def test_parameters_are_fixed_after_initialization():
     res = run_fmu("""
-        fmu = Instance(FMU); assert fmu.init(maxh=0.06) == 0
+        fmu = Instance(FMU); assert fmu.init(maxh=0.06, fidelity="full") == 0
         fmu.set(maxh=0.01, fidelity="rigid")
         result["values"] = fmu.get("maxh", "fidelity")
         result["log"] = fmu.log

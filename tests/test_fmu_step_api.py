@@ -7,6 +7,8 @@ convergence of the core model, and the coarse mesh keeps each step at a few mill
 import numpy as np
 import pytest
 
+from fmu_pendulum import fidelity as fidelity_mod
+
 from fmu_helpers import FIDELITIES, run_fmu
 
 COARSE = dict(maxh=0.06)
@@ -29,7 +31,8 @@ def test_lifecycle_outputs_before_and_after_initialization(fidelity):
         result["errors"] = fmu.errors()
         fmu.free()
     """)
-    assert res["start"] == [0.0, 0.0, 0.01, "yoshida4", "full", 2]
+    assert res["start"] == [0.0, 0.0, fidelity_mod.DEFAULT_DT_MAX, fidelity_mod.DEFAULT_SCHEME,
+                            fidelity_mod.DEFAULT_FIDELITY, 2]
     assert res["in_init"] == [0.3, -0.5]  # initial=exact: the parameters' values
     th, om, al, en, vm = res["after_init"]
     assert abs(th - 0.3) < 1e-12 and abs(om + 0.5) < 1e-12

@@ -3,6 +3,8 @@ import zipfile
 
 import pytest
 
+from fmu_pendulum import fidelity as fidelity_mod
+
 from fmu_helpers import FIDELITIES, built_fmu, run_fmu
 
 
@@ -38,9 +40,9 @@ def test_model_description_declares_interface_and_capabilities():
     assert v["gravity"][3:] == ["Boolean", None, "true"]
     assert v["follower"][3:] == ["Boolean", None, "true"]
     assert v["order"][3] == "Integer"
-    assert v["scheme"][3:] == ["String", None, "yoshida4"]
-    assert v["fidelity"][3:] == ["String", None, "full"]
-    assert v["dt_max"][5] == "0.01"
+    assert v["scheme"][3:] == ["String", None, fidelity_mod.DEFAULT_SCHEME]
+    assert v["fidelity"][3:] == ["String", None, fidelity_mod.DEFAULT_FIDELITY]
+    assert float(v["dt_max"][5]) == fidelity_mod.DEFAULT_DT_MAX
     for name, unit in (("mass", "kg"), ("inertia", "kg.m2"), ("l_com", "m")):
         assert v[name] == ["calculatedParameter", "fixed", "calculated", "Real", unit, None], name
 
