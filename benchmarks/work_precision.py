@@ -36,6 +36,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, machine_info, peak_rss_mb, run_worker, source_hash, write_csv  # noqa: E402
+from fmu_pendulum import fidelity  # noqa: E402
+from fmu_pendulum.params import PendulumParams  # noqa: E402
 
 SCENE_NAMES = ("torque", "swing", "sine_gravity", "pid")
 PID_H = 0.01        # communication step of the closed-loop scene [s], as the experiment's default
@@ -44,6 +46,7 @@ PID_SETPOINT = math.pi / 2  # [rad], as the experiment's default
 SINE_H = 0.1        # the sine torque is sampled and held at this communication step [s]: every
                     # configuration sees the same input, so only the integration error differs
 THETA_TOL = 1e-4    # acceptance: θ error on every scene at the default [rad]
+FEM_SCHEMES = ("em2", "yoshida4", "suzuki4", "auto")  # full model, SolverOptions(scheme=...)
 REF = {"model": "suzuki4", "dt": 0.0025, "maxh": 0.03, "order": 2}
 REF_CHECK = {"model": "suzuki4", "dt": 0.005, "maxh": 0.03, "order": 2}
 
@@ -121,7 +124,7 @@ def rigid_comm(props, name, theta0, omega0):
 def make_model(cfg, params, theta0, omega0, mesh):
     from fmu_pendulum import FEMPendulum, SolverOptions
     kind = cfg["model"]
-    if kind in ("em2", "yoshida4", "suzuki4"):
+    if kind in FEM_SCHEMES:
         return FEMPendulum(params, theta0, omega0, SolverOptions(scheme=kind), mesh=mesh)
     if kind == "tutorial":
         from fmu_pendulum.tutorial_scheme import TutorialPendulum
@@ -201,7 +204,7 @@ def configurations(quick: bool, reduced: bool):
         cfgs = [ref, chk,
                 dict(d, model="em2", dt=0.01), dict(d, model="em2", dt=0.005),
                 dict(d, model="yoshida4", dt=0.02), dict(d, model="suzuki4", dt=0.04),
-                dict(d, model="suzuki4", dt=0.02),
+                dict(d, model="suzuki4", dt=0.02), dict(d, model="auto", dt=0.04),
                 dict(d, model="tutorial", dt=0.01, scenes=["torque", "swing"])]
         return ref, chk, cfgs + ([dict(d, model="reduced", dt=0.01)] if reduced else [])
     cfgs = [dict(REF), dict(REF_CHECK)]
@@ -211,6 +214,8 @@ def configurations(quick: bool, reduced: bool):
         cfgs.append(dict(d, model="yoshida4", dt=dt))
     for dt in (0.1, 0.05, 0.04, 0.02, 0.01):
         cfgs.append(dict(d, model="suzuki4", dt=dt))
+    for maxh in (0.03, 0.1):  # the FMU's scheme "auto" (suzuki4 above 0.015 s, yoshida4 below)
+        cfgs.append(dict(model="auto", dt=0.04, maxh=maxh, order=2))
     for maxh in (0.045, 0.06, 0.1):   # mesh sweep at the two candidate defaults
         cfgs.append(dict(model="suzuki4", dt=0.04, maxh=maxh, order=2))
         cfgs.append(dict(model="yoshida4", dt=0.02, maxh=maxh, order=2))
@@ -280,13 +285,20 @@ def analyse(results, ref_cfg):
             return (sum(res["scenes"][n]["wall"] for n in common)
                     / sum(res["scenes"][n]["t_sim"] for n in common))
         x["speedup_vs_tutorial"] = cost(base[0]) / cost(r)
-    # default: the cheapest FEM setting meeting the θ tolerance on every scene (both references)
-    ok = [x for x in rows if x["model"] in ("em2", "yoshida4", "suzuki4") and x["all_scenes"]
+    # default: the cheapest FEM setting (full or reduced) meeting the θ tolerance on every scene
+    # (both references); the FMU's defaults (fmu_pendulum.fidelity) are marked next to it
+    ok = [x for x in rows if x["model"] in FEM_SCHEMES + ("reduced",) and x["all_scenes"]
           and not x["is_reference"] and x["max_theta_err_ref"] <= THETA_TOL
           and x["max_theta_err_rigid"] <= THETA_TOL]
     default = min(ok, key=lambda x: x["wall_per_sim_s"]) if ok else None
+    full_default = {"model": fidelity.DEFAULT_SCHEME, "dt": fidelity.DEFAULT_DT_MAX,
+                    "maxh": PendulumParams().maxh, "order": PendulumParams().order}
+    fmu_default = dict(full_default, model=fidelity.DEFAULT_FIDELITY)
     for x in rows:
         x["is_default"] = x is default
+        key = {k: x[k] for k in full_default}
+        x["fmu_default"] = ("FMU default" if key == fmu_default else
+                            "FMU default, fidelity=full" if key == full_default else "")
     return rows, default
 
 
@@ -321,7 +333,12 @@ def plot(rows, path, default, title, base_mesh=(0.03, 2)):
                     (f"h{x['maxh']:g}" if "maxh" in key else f"p{x['order']}")
                 ax.annotate(tag, (ci, ei), fontsize=6, xytext=(2, 2), textcoords="offset points")
         if default is not None:
-            ax.loglog([default["wall_per_sim_s"]], [default[col]], "r*", ms=16, label="default")
+            ax.loglog([default["wall_per_sim_s"]], [default[col]], "r*", ms=16,
+                      label="cheapest with θ error ≤ 1e-4 (FMU default)")
+        for x in rows:
+            if x["fmu_default"] == "FMU default, fidelity=full":
+                ax.loglog([x["wall_per_sim_s"]], [max(x[col], 1e-12)], "kD", ms=9, mfc="none",
+                          label="FMU default for fidelity=full")
         ax.axhline(THETA_TOL, color="gray", lw=0.8, ls="--")
         ax.set_xlabel("wall seconds per simulated second (1 thread)")
         ax.set_ylabel("max |θ error| over the 4 scenes [rad]")
@@ -337,14 +354,16 @@ def markdown(rows, default):
     cols = ("setting", "θ err vs ref [rad]", "ω err vs ref [rad/s]", "θ err vs rigid [rad]",
             "wall s / sim s", "× faster than tutorial", "Newton it./step", "peak RSS [MB]", "dofs")
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    order = {"em2": 0, "yoshida4": 1, "suzuki4": 2, "reduced": 3, "tutorial": 4}
+    order = {"em2": 0, "yoshida4": 1, "suzuki4": 2, "auto": 3, "reduced": 4, "tutorial": 5}
     for x in sorted(rows, key=lambda x: (x["maxh"] != 0.03 or x["order"] != 2,
                                          order.get(x["model"], 9), x["maxh"], x["order"], -x["dt"])):
         name = x["label"] + ("" if x["all_scenes"] else " (torque, swing only)" if x["model"] == "tutorial" else "")
         if x["is_reference"]:
             name += " (reference)"
-        if x["is_default"]:
-            name = f"**{name} ← default**"
+        marks = (["cheapest with θ err ≤ 1e-4"] if x["is_default"] else []) \
+            + ([x["fmu_default"]] if x["fmu_default"] else [])
+        if marks:
+            name = f"**{name} ← {', '.join(marks)}**"
         sp = x["speedup_vs_tutorial"]
         lines.append("| " + " | ".join([
             name, f"{x['max_theta_err_ref']:.2e}", f"{x['max_omega_err_ref']:.2e}",
@@ -359,7 +378,8 @@ def markdown_per_scene(rows):
     head = ["setting"] + [f"{n}: θ err / wall" for n in SCENE_NAMES]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for x in rows:
-        cells = [("**" + x["label"] + "**") if x["is_default"] else x["label"]]
+        cells = [("**" + x["label"] + "**") if x["is_default"] or x["fmu_default"]
+                 else x["label"]]
         for n in SCENE_NAMES:
             e = x.get(f"{n}_theta_err_ref")
             cells.append("" if e is None else f"{e:.1e} / {x[f'{n}_wall_per_sim_s']:.3g}")
@@ -422,12 +442,14 @@ def main(argv=None):
                              "unless postproc=True",
         "default_rule": f"cheapest FEM setting with max theta error <= {THETA_TOL} rad on every scene vs both references",
         "default": default["label"] if default else "none met the tolerance",
+        "fmu_defaults": f"fidelity {fidelity.DEFAULT_FIDELITY}, scheme {fidelity.DEFAULT_SCHEME}, "
+                        f"dt_max {fidelity.DEFAULT_DT_MAX}, maxh {PendulumParams().maxh}",
         "total_wall_s": total,
         "model_source_hashes": ",".join(sorted({r.get("source_hash", "?") for r in results}))
                                + " (sha1 of fmu_pendulum/*.py per worker; one value = no mixed versions; "
                                "? = recorded before the hash was added)",
     })
-    cols = ["label", "model", "dt", "maxh", "order", "postproc", "ndof", "is_reference", "is_default",
+    cols = ["label", "model", "dt", "maxh", "order", "postproc", "ndof", "is_reference", "is_default", "fmu_default",
             "all_scenes", "max_theta_err_ref", "max_omega_err_ref", "max_theta_err_rigid",
             "max_omega_err_rigid", "wall_per_sim_s", "cpu_per_sim_s", "speedup_vs_tutorial", "newton_per_step",
             "newton_failures", "rejections", "peak_rss_mb", "setup_s"]

@@ -59,11 +59,17 @@ COMPOSITIONS = {
     "yoshida4": (_Y1, 1.0 - 2.0 * _Y1, _Y1),
     "suzuki4": (_S1, _S1, 1.0 - 4.0 * _S1, _S1, _S1),
 }
+# "auto": the cheaper composition that keeps θ within 1e-4 rad on the benchmark scenes for the
+# step at hand (benchmarks/work_precision.py): Yoshida's 3 stages up to 0.015 s (1.1e-5 rad at
+# 0.01, 1.7e-4 at 0.02), Suzuki's 5 above (6.6e-5 rad at 0.04). A communication step below
+# dt_max forces a small internal step, where Suzuki's accuracy is wasted.
+AUTO_YOSHIDA_UP_TO = 0.015
+SCHEMES = tuple(COMPOSITIONS) + ("auto",)
 
 
 @dataclass
 class SolverOptions:
-    scheme: str = "yoshida4"    # one of COMPOSITIONS
+    scheme: str = "auto"        # one of SCHEMES
     tol_u: float = 1e-10        # Newton stops when max |Δu| < tol_u [m]
     max_iter: int = 25          # iterations per attempt
     slow_rate: float = 0.3      # quasi-Newton contraction above this switches to full Newton
@@ -104,9 +110,8 @@ class FEMPendulum:
             if not math.isfinite(float(val)):
                 raise ValueError(f"{name} must be finite, got {val!r}")
         self.opt = options or SolverOptions()
-        if self.opt.scheme not in COMPOSITIONS:
-            raise ValueError(f"unknown scheme {self.opt.scheme!r}, choose from {sorted(COMPOSITIONS)}")
-        self._gammas = COMPOSITIONS[self.opt.scheme]
+        if self.opt.scheme not in SCHEMES:
+            raise ValueError(f"unknown scheme {self.opt.scheme!r}, choose from {sorted(SCHEMES)}")
         self.theta0, self.omega0 = float(theta0), float(omega0)
         self.mesh = mesh if mesh is not None else make_mesh(self.p)
         self.material = NeoHookean(self.p)
@@ -366,7 +371,7 @@ class FEMPendulum:
     def _step_halving(self, Mz, dt, halvings):
         saved = self._state.copy()
         try:
-            for gamma in self._gammas:
+            for gamma in self._composition(dt):
                 self._solve_step(Mz, gamma * dt)
         except NewtonFailure:
             if halvings <= 0:
@@ -375,6 +380,12 @@ class FEMPendulum:
             self.stats["rejections"] += 1
             self._step_halving(Mz, dt / 2, halvings - 1)
             self._step_halving(Mz, dt / 2, halvings - 1)
+
+    def _composition(self, dt: float):
+        scheme = self.opt.scheme
+        if scheme == "auto":
+            scheme = "yoshida4" if dt <= AUTO_YOSHIDA_UP_TO else "suzuki4"
+        return COMPOSITIONS[scheme]
 
     def _solve_step(self, Mz: float, dt: float):
         st, opt, nV = self._state, self.opt, self.nV

@@ -38,10 +38,11 @@ from .params import PendulumParams
 # Chosen from benchmarks/work_precision.py (README, "Benchmarks"): the cheapest FEM setting with
 # θ error ≤ 1e-4 rad on every scene is the reduced model (1.3e-7 rad from the converged full
 # FEM, 77× cheaper than the tutorial's scheme). For fidelity "full" the cheapest such setting on
-# the default mesh is suzuki4 with internal steps of 0.04 s (6.6e-5 rad).
+# the default mesh is suzuki4 with internal steps of 0.04 s (6.6e-5 rad); when a shorter
+# communication step forces shorter internal steps, yoshida4 is the cheaper one ("auto").
 DEFAULT_FIDELITY = "reduced"
 DEFAULT_DT_MAX = 0.04        # [s] largest internal step
-DEFAULT_SCHEME = "suzuki4"   # composition of the full model's energy-momentum step
+DEFAULT_SCHEME = "auto"      # suzuki4 for internal steps > 0.015 s, yoshida4 below (fem.py)
 
 FIDELITIES: dict[str, Callable] = {}
 

@@ -24,7 +24,7 @@ from fmu_pendulum import fidelity
 # a host may delete the extracted copy the package came from in between (fmpy.simulate_fmu
 # removes its temporary folder), and a later lazy import from it would fail
 import fmu_pendulum.reduced  # noqa: F401
-from fmu_pendulum.fem import COMPOSITIONS, NewtonFailure, SolverOptions
+from fmu_pendulum.fem import SCHEMES, NewtonFailure, SolverOptions
 from fmu_pendulum.params import PendulumParams
 
 STATE_FORMAT = "FEMPendulum-state-1"
@@ -36,7 +36,8 @@ PARAMETERS = {
                  "model fidelity: full (nonlinear FEM) | reduced (floating frame + elastic "
                  "modes) | rigid (rigid ODE); all on the same mesh"),
     "scheme": (String, fidelity.DEFAULT_SCHEME, None,
-               "time integrator of the full model: em2 | yoshida4 | suzuki4"),
+               "time integrator of the full model: auto | em2 | yoshida4 | suzuki4 (auto: yoshida4 "
+               "for internal steps up to 0.015 s, suzuki4 above)"),
     "dt_max": (Real, fidelity.DEFAULT_DT_MAX, "s", "largest internal step"),
     "theta0": (Real, 0.0, "rad", "initial angle (0 = hanging down)"),
     "omega0": (Real, 0.0, "rad/s", "initial angular velocity"),
@@ -216,8 +217,8 @@ class FEMPendulum(Fmi2Slave):
         dt_max = float(par["dt_max"])
         if not (math.isfinite(dt_max) and dt_max > 0):
             raise ValueError(f"parameter dt_max must be finite and > 0, got {dt_max!r}")
-        if par["scheme"] not in COMPOSITIONS:
-            raise ValueError(f"parameter scheme must be one of {sorted(COMPOSITIONS)}, "
+        if par["scheme"] not in SCHEMES:
+            raise ValueError(f"parameter scheme must be one of {sorted(SCHEMES)}, "
                              f"got {par['scheme']!r}")
         if par["fidelity"] not in fidelity.FIDELITIES:
             raise ValueError(f"parameter fidelity must be one of {sorted(fidelity.FIDELITIES)}, "

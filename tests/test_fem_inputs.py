@@ -56,10 +56,12 @@ def test_newton_failure_keeps_state_and_model_goes_on():
 
 def test_rejected_steps_are_retried_smaller():
     # too few iterations for a big step: the halving mechanism must rescue it
-    m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0, options=SolverOptions(max_iter=3))
+    m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
+                    options=SolverOptions(scheme="yoshida4", max_iter=3))
     m.step(0.0, 0.05)
     assert m.stats["rejections"] >= 1
-    ref = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0)
+    ref = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
+                      options=SolverOptions(scheme="yoshida4"))
     ref.step(0.0, 0.05)
     assert abs(m.theta - ref.theta) < 1e-4  # both accurate; sub-stepping is more so
 

@@ -20,7 +20,7 @@ RATIO = 3.5    # error reduction when dt halves (issue 2); second order gives 4
 
 
 @pytest.mark.parametrize("scene", ["torque", "torque_gravity", "swing"])
-def test_default_scheme_within_bound_and_converging(scene):
+def test_fourth_order_scheme_within_bound_and_converging(scene):
     e10, _, _ = scene_error(scene, 0.01)
     assert e10 <= BOUND
     e40, _, _ = scene_error(scene, 0.04)
@@ -51,3 +51,21 @@ def test_default_mesh_constant_torque():
     e, w, m = scene_error("torque", 0.01, maxh=0.03)
     assert m.X.ndof > 4000
     assert e <= BOUND and w <= BOUND
+
+
+def test_auto_scheme_picks_the_composition_by_step():
+    """"auto" (the default) is Yoshida's composition up to 0.015 s and Suzuki's above, bit for
+    bit."""
+    from fem_helpers import COARSE
+    from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions
+
+    def run(scheme, dt):
+        m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
+                        options=SolverOptions(scheme=scheme))
+        for _ in range(3):
+            m.step(0.1, dt)
+        return m.theta, m.omega
+
+    assert run("auto", 0.01) == run("yoshida4", 0.01)
+    assert run("auto", 0.04) == run("suzuki4", 0.04)
+    assert run("auto", 0.04) != run("yoshida4", 0.04)

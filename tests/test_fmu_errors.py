@@ -95,7 +95,7 @@ BAD_PARAMETERS = [
     (dict(rho=math.nan), "rho must be a finite number"),
     (dict(r_hole=0.07), "r_hole < r_head"),
     (dict(theta0=math.inf), "theta0 must be finite"),
-    (dict(scheme="rk4"), "scheme must be one of ['em2', 'suzuki4', 'yoshida4'], got 'rk4'"),
+    (dict(scheme="rk4"), "scheme must be one of ['auto', 'em2', 'suzuki4', 'yoshida4'], got 'rk4'"),
     (dict(fidelity="bogus"), "fidelity must be one of"),
     (dict(fidelity="reduced", nu=0.5), "nu must lie in (-1, 0.5)"),
     (dict(fidelity="reduced", maxh=-0.01), "maxh must be > 0"),
