@@ -153,8 +153,8 @@ def worker(cfg: dict) -> dict:
         t0 = time.perf_counter()
         model = make_model(cfg, p, th0, om0, mesh)
         setup = time.perf_counter() - t0
+        cs = comm_scene(name)  # the controller design (python-control) is not time stepping
         t0, c0 = time.perf_counter(), time.process_time()
-        cs = comm_scene(name)
         if cs is not None:
             H, t_end, law = cs
             t, th, om = run_comm(model, cfg["dt"], H, t_end, law)
