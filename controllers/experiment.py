@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import subprocess
 import sys
 import time
@@ -390,4 +391,10 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    status = main()
+    # Leave without interpreter teardown: pythonfmu 0.7.0's export library can abort there
+    # ("corrupted double-linked list") after every FMU instance has been freed and all results
+    # are written, which would turn a finished run into a crash exit status.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)

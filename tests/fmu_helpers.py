@@ -64,7 +64,10 @@ def run_fmu(body: str, timeout: float = 120, fmu: str | None = None, prelude: st
             "result = {}\n"
             + textwrap.dedent(prelude) + "\n"
             + textwrap.dedent(body)
-            + f"\nprint({MARK!r} + json.dumps(result))\n")
+            + f"\nprint({MARK!r} + json.dumps(result))\n"
+            # skip interpreter teardown: pythonfmu 0.7.0 can abort there after all FMU work is
+            # done (docs: known problems); what is tested has been printed by then
+            "sys.stdout.flush(); sys.stderr.flush(); import os; os._exit(0)\n")
         env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
         proc = subprocess.run([sys.executable, str(script)], cwd=tmp, env=env,
                               capture_output=True, text=True, timeout=timeout)

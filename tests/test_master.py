@@ -183,6 +183,7 @@ class SigintAt:
 res = run_closed_loop(FMUPlant(FMU, {"maxh": 0.06}), SigintAt(), REF, 0.2, H)
 out["sigint"] = [res.status, len(res.data)]
 print("@@" + json.dumps(out))
+sys.stdout.flush(); sys.stderr.flush(); os._exit(0)  # pythonfmu 0.7.0 may abort in teardown
 """
 
 
