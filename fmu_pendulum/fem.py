@@ -1,6 +1,6 @@
 """Full-fidelity FEM pendulum: nonlinear plane-stress elastodynamics with an energy–momentum scheme.
 
-Time integration (Simo & Tarnow 1992; see README, "Integrator"): with u_n, v_n known and the
+Time integration (Simo & Tarnow 1992; README, "The full model's integrator"): with u_n, v_n known and the
 drive torque held constant over [t_n, t_n+1],
 
     M (v_n+1 − v_n)/dt = f_ext(u_mid) − ∫ h F_mid S(C_avg) : ∇w dx − Bᵀλ,     B u_n+1 = 0,
@@ -16,7 +16,7 @@ state, so a torque that jumps between steps acts over the whole step (no half-st
 Nonlinear solve: quasi-Newton with the reference tangent (2/dt²) M + ½ K₀, factorized once per dt
 and rotated to the current angle (the tangent of a rigidly rotated body is Q K₀ Qᵀ with Q the
 block rotation of all vector dofs and of the two hinge multipliers). Each iteration is then one
-residual assembly, one back-substitution and two vector rotations. If it contracts slowly (large
+vectorized residual (quadrature.py), one back-substitution and two vector rotations. If it contracts slowly (large
 rotation per step) the step switches to full Newton with the exact, non-symmetric tangent.
 A step whose Newton iteration fails is rejected and retried as two half steps, recursively; when
 that also fails, `NewtonFailure` is raised with the state unchanged.
@@ -38,6 +38,7 @@ from .material import NeoHookean
 from .params import PendulumParams
 from .quadrature import QuadratureGradient
 from .rigid import RigidProperties
+from .stress import max_von_mises, stress_fields
 
 ngs.SetNumThreads(1)  # one thread: bit-for-bit reproducible assembly and solves
 
@@ -311,19 +312,12 @@ class FEMPendulum:
         return g
 
     def stress(self):
-        """(Cauchy stress, von Mises) GridFunctions of the current state, order of the mesh."""
-        from ngsolve import H1, MatrixValued
-        ud = self.displacement()
-        F = Id(2) + Grad(ud)
-        S_sigma = MatrixValued(H1(self.mesh, order=int(self.p.order)))
-        S_vm = H1(self.mesh, order=int(self.p.order))
-        sig, vm = GridFunction(S_sigma), GridFunction(S_vm)
-        sig.Interpolate(self.material.cauchy(F))
-        vm.Set(self.material.von_mises(F))
-        return sig, vm
+        """(Cauchy stress, von Mises) GridFunctions of the current state [Pa]."""
+        return stress_fields(self.mesh, self.material, self.p.order, self.displacement())
 
     def max_von_mises(self) -> float:
-        return float(np.max(self.stress()[1].vec.FV().NumPy()))
+        """Largest von Mises stress of the current state [Pa]."""
+        return max_von_mises(self.mesh, self.material, self.p.order, self.displacement())
 
     # ------------------------------------------------------------------ stepping
     def step(self, Mz: float, dt: float):

@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ngsolve import GridFunction, Grad, Id, Integrate, LinearForm, InnerProduct, ds, specialcf, x, y
+from ngsolve import GridFunction, Integrate, LinearForm, InnerProduct, ds, specialcf, x, y
 
 from .fem import NewtonFailure, _check_inputs
 from .geometry import HINGE, make_mesh
@@ -45,6 +45,7 @@ from .material import NeoHookean
 from .modes import ModalBasis, compute_basis, perp
 from .params import PendulumParams
 from .rigid import RigidProperties
+from .stress import max_von_mises, stress_fields
 
 DEFAULT_N_MODES = 4
 # rigid sub-flow: Yoshida 4th order (triple jump) and 8th order (Phys. Lett. A 150, 1990, sol. D)
@@ -287,19 +288,12 @@ class ReducedPendulum:
         return g
 
     def stress(self):
-        """(Cauchy stress, von Mises) GridFunctions, computed exactly as in the full model."""
-        from ngsolve import H1, MatrixValued
-        ud = self.displacement()
-        F = Id(2) + Grad(ud)
-        S_sigma = MatrixValued(H1(self.mesh, order=int(self.p.order)))
-        S_vm = H1(self.mesh, order=int(self.p.order))
-        sig, vm = GridFunction(S_sigma), GridFunction(S_vm)
-        sig.Interpolate(self.material.cauchy(F))
-        vm.Set(self.material.von_mises(F))
-        return sig, vm
+        """(Cauchy stress, von Mises) GridFunctions of the current state [Pa]."""
+        return stress_fields(self.mesh, self.material, self.p.order, self.displacement())
 
     def max_von_mises(self) -> float:
-        return float(np.max(self.stress()[1].vec.FV().NumPy()))
+        """Largest von Mises stress of the current state [Pa]."""
+        return max_von_mises(self.mesh, self.material, self.p.order, self.displacement())
 
     # ------------------------------------------------------------------ stepping
     def step(self, Mz: float, dt: float):

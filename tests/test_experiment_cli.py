@@ -1,6 +1,5 @@
 """The main job's command line: --help, a tiny full-FEM run (coarse mesh) checked against the rigid
 ODE replay from its CSV, a rigid-fidelity run, and a bad parameter."""
-import math
 import os
 import subprocess
 import sys
