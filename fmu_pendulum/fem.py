@@ -339,19 +339,21 @@ class FEMPendulum:
         """Advance by H in n equal internal steps that land exactly on t + H; atomic.
 
         n = ⌈H/dt_max⌉, raised so that the pendulum turns by at most `options.dtheta_max` per
-        internal step (predicted from ω and the rigid α): the time error grows with the
-        rotation per step, so fast spins get the steps they need and slow swings keep dt_max.
+        internal step at the fastest rate the step reaches (predicted from ω and the rigid α):
+        the time error grows with the rotation per step, so fast spins and hard torque steps
+        get the steps they need and slow swings keep dt_max.
         """
         Mz, H = _check_inputs(Mz, H)
         if not (math.isfinite(dt_max) and dt_max > 0):
             raise ValueError(f"dt_max must be finite and > 0, got {dt_max!r}")
-        turn = abs(self.omega) * H + 0.5 * abs(self.rigid.alpha(self.theta, Mz)) * H * H
-        steps = max(H / dt_max, turn / self.opt.dtheta_max)
+        om = self.omega
+        peak_rate = max(abs(om), abs(om + self.rigid.alpha(self.theta, Mz) * H))
+        steps = max(H / dt_max, peak_rate * H / self.opt.dtheta_max)
         if not steps <= MAX_INTERNAL_STEPS:
             raise NewtonFailure(f"the step would need {steps:.3g} internal steps (the pendulum "
-                                f"turns {turn:.3g} rad over H = {H!r} s with Mz = {Mz!r} N m); "
-                                f"more than {MAX_INTERNAL_STEPS} are refused")
-        n = max(1, math.ceil(H / dt_max - 1e-9), math.ceil(turn / self.opt.dtheta_max))
+                                f"reaches {peak_rate:.3g} rad/s over H = {H!r} s with "
+                                f"Mz = {Mz!r} N m); more than {MAX_INTERNAL_STEPS} are refused")
+        n = max(1, math.ceil(H / dt_max - 1e-9), math.ceil(peak_rate * H / self.opt.dtheta_max))
         t_end = self._state.t + H
         start = self._state.copy()
         try:
