@@ -7,6 +7,7 @@ interpreter and the NGSolve libraries (~150 MB of that is the import alone).
 """
 from __future__ import annotations
 
+import argparse
 import csv
 import datetime as _dt
 import json
@@ -106,3 +107,14 @@ def run_worker(script: Path, config: dict, timeout: float = 3600.0) -> dict:
     if proc.returncode != 0 or not lines:
         raise RuntimeError(f"worker failed for {config}:\n{proc.stderr[-3000:]}")
     return json.loads(lines[-1])
+
+
+def parse_or_work(ap, worker, argv=None):
+    """Parse the command line of a benchmark script; in a `--worker JSON` child process run
+    `worker(config)`, print its result as the last JSON line and return None."""
+    ap.add_argument("--worker", help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.worker:
+        print(json.dumps(worker(json.loads(a.worker))))
+        return None
+    return a

@@ -5,17 +5,17 @@ Wall per simulated second = 1000 × per-step time. Baselines: an empty Python me
 floor of any step loop), the rigid ODE step (DOP853) and the full FEM step (yoshida4, 20 steps).
 Times are the minimum of 5 repeats (the machine is shared; the minimum is the least disturbed).
 """
-import csv
-import os
-import platform
-import time
+import sys
 import timeit
+from pathlib import Path
 
-from fmu_pendulum import FEMPendulum, PendulumParams, RigidPendulum
-from fmu_pendulum.reduced import ReducedPendulum
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import RESULTS, machine_info, write_csv  # noqa: E402
+from fmu_pendulum import FullPendulum, PendulumParams, RigidPendulum  # noqa: E402
+from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
 
 DT = 1e-3
-OUT = os.path.join(os.path.dirname(__file__), "results", "reduced_cost.csv")
+OUT = RESULTS / "reduced_cost.csv"
 
 
 class _Empty:
@@ -37,7 +37,7 @@ def main():
         t_rig = per_step(lambda: rig.step(0.2, DT), 200)
         e = _Empty()
         t_empty = per_step(lambda: e.step(0.2, DT), 10000)
-        full = FEMPendulum(p, theta0=theta0, mesh=red.mesh)
+        full = FullPendulum(p, theta0=theta0, mesh=red.mesh)
         t_full = per_step(lambda: full.step(0.2, DT), 20)
         rows.append(dict(gravity=gravity, n_elastic=red.m, dt=DT,
                          reduced_us=t_red * 1e6, reduced_s_per_sim_s=t_red / DT,
@@ -45,15 +45,7 @@ def main():
                          full_yoshida4_us=t_full * 1e6,
                          full_over_reduced=t_full / t_red, rigid_over_reduced=t_rig / t_red))
         print(rows[-1], flush=True)
-    with open(OUT, "w", newline="") as fh:
-        fh.write(f"# {platform.node()} {platform.machine()} python {platform.python_version()} "
-                 f"{time.strftime('%Y-%m-%d %H:%M')} load {os.getloadavg()[0]:.2f} "
-                 f"default mesh maxh=0.03, min of 5 repeats\n")
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
-
+    write_csv(OUT, rows, dict(machine_info(), settings="default mesh maxh=0.03, min of 5 repeats"))
 
 if __name__ == "__main__":
     main()

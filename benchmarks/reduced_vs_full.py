@@ -7,25 +7,24 @@ held on the 0.005 grid for every run so that all see the same input. Then the
 first natural frequency (modes vs resolved full free vibration after a torque step) and the
 mean hinge-to-head twist under the held torque.  Run: python benchmarks/reduced_vs_full.py
 """
-import csv
 import dataclasses
 import math
 import os
-import platform
 import sys
-import time
+from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
-from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import RESULTS, machine_info, write_csv  # noqa: E402
+from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
 from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
-from fmu_pendulum.scenes import SCENES, rigid_reference, run_scene  # noqa: E402
-from test_reduced_twist import _frequency, body_frame, head_rotation_vector  # noqa: E402
+from pendulum_lab.scenes import SCENES, rigid_reference, run_scene  # noqa: E402
+from pendulum_lab.twist import body_frame, frequency, head_rotation_vector  # noqa: E402
 
 MAXH = float(os.environ.get("MAXH", 0.03))
 H = 0.005  # torque hold interval [s]
-OUT = os.path.join(os.path.dirname(__file__), "results", "reduced_vs_full.csv")
+OUT = RESULTS / "reduced_vs_full.csv"
 
 
 def main():
@@ -35,7 +34,7 @@ def main():
         p = PendulumParams(maxh=MAXH, gravity=sc.gravity, follower=sc.follower)
         th_full = {}
         for dt in (0.0025, 0.005):
-            f = FEMPendulum(p, sc.theta0, sc.omega0, SolverOptions(scheme="suzuki4"))
+            f = FullPendulum(p, sc.theta0, sc.omega0, SolverOptions(scheme="suzuki4"))
             t, th_full[dt], _ = run_scene(f, sc, dt)
         mesh, rigid = f.mesh, f.rigid
         th_rig, _ = rigid_reference(rigid, sc, t)
@@ -55,7 +54,7 @@ def main():
     # first frequency and twist under a torque step, resolved in time
     p = PendulumParams(maxh=MAXH, gravity=False)
     red = ReducedPendulum(p)
-    full = FEMPendulum(p, options=SolverOptions(scheme="em2"), mesh=red.mesh)
+    full = FullPendulum(p, options=SolverOptions(scheme="em2"), mesh=red.mesh)
     h, X = head_rotation_vector(red), red.ops.X
     N, dt = 300, 2e-5
     a, b = np.empty(N), np.empty(N)
@@ -66,21 +65,13 @@ def main():
         b[k] = h @ red.elastic_displacement()
     t = dt * np.arange(1, N + 1)
     q_static = 0.2 * red._tq / red.modes.omega2
-    extra = dict(f1_modes_Hz=red.modes.frequencies[0], f1_full_Hz=_frequency(t, a),
-                 f1_reduced_Hz=_frequency(t, b), twist_mean_full=a.mean(),
+    extra = dict(f1_modes_Hz=red.modes.frequencies[0], f1_full_Hz=frequency(t, a),
+                 f1_reduced_Hz=frequency(t, b), twist_mean_full=a.mean(),
                  twist_mean_reduced=b.mean(),
                  twist_static_reduced=h @ (red.modes.Phi @ q_static))
     print(extra)
-    with open(OUT, "w", newline="") as fh:
-        fh.write(f"# {platform.node()} {platform.processor() or platform.machine()} "
-                 f"python {platform.python_version()} {time.strftime('%Y-%m-%d %H:%M')}; "
-                 f"full = FEMPendulum suzuki4, reduced n_modes=4; "
-                 + "; ".join(f"{k}={v:.6g}" for k, v in extra.items()) + "\n")
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.4e}" if isinstance(v, float) else v) for k, v in r.items()})
-
+    write_csv(OUT, rows, dict(machine_info(), settings="full = FullPendulum suzuki4, reduced n_modes=4",
+                              **{k: f"{v:.6g}" for k, v in extra.items()}))
 
 if __name__ == "__main__":
     main()

@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info, peak_rss_mb, run_worker, source_hash, write_csv  # noqa: E402
+from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worker,  # noqa: E402
+                    source_hash, write_csv)
 from fmu_pendulum import fidelity  # noqa: E402
 from fmu_pendulum.params import PendulumParams  # noqa: E402
 
@@ -104,7 +105,7 @@ def run_comm(model, dt, H, t_end, law):
 
 def comm_scene(name):
     """(H, t_end, law) of the scenes driven at a fixed communication step, else None."""
-    from fmu_pendulum.scenes import SCENES
+    from pendulum_lab.scenes import SCENES
     if name == "pid":
         ctrl, _ = closed_loop_controller()
         return PID_H, PID_T_END, ctrl
@@ -122,15 +123,15 @@ def rigid_comm(props, name, theta0, omega0):
 
 # ---------------------------------------------------------------------------------- worker
 def make_model(cfg, params, theta0, omega0, mesh):
-    from fmu_pendulum import FEMPendulum, SolverOptions
+    from fmu_pendulum import FullPendulum, SolverOptions
     kind = cfg["model"]
     if kind in FEM_SCHEMES:
-        return FEMPendulum(params, theta0, omega0, SolverOptions(scheme=kind), mesh=mesh)
+        return FullPendulum(params, theta0, omega0, SolverOptions(scheme=kind), mesh=mesh)
     if kind == "tutorial":
-        from fmu_pendulum.tutorial_scheme import TutorialPendulum
+        from pendulum_lab.tutorial_scheme import TutorialPendulum
         return TutorialPendulum(params, theta0, omega0, mesh=mesh,
                                 tutorial_postprocessing=cfg.get("postproc", False))
-    if kind == "reduced":  # hook: fmu_pendulum/reduced.py, same protocol as FEMPendulum
+    if kind == "reduced":  # hook: fmu_pendulum/reduced.py, same protocol as FullPendulum
         from fmu_pendulum.reduced import ReducedPendulum
         return ReducedPendulum(params, theta0=theta0, omega0=omega0, mesh=mesh)
     raise ValueError(f"unknown model {kind!r}")
@@ -139,7 +140,7 @@ def make_model(cfg, params, theta0, omega0, mesh):
 def worker(cfg: dict) -> dict:
     from fmu_pendulum import PendulumParams
     from fmu_pendulum.geometry import make_mesh
-    from fmu_pendulum.scenes import SCENES, rigid_reference, run_scene
+    from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
 
     base = PendulumParams(maxh=cfg["maxh"], order=cfg["order"])
     t0 = time.perf_counter()
@@ -171,8 +172,7 @@ def worker(cfg: dict) -> dict:
             "err_rigid_theta": float(np.max(np.abs(th - thr))),
             "err_rigid_omega": float(np.max(np.abs(om - omr))),
             "wall": wall, "cpu": cpu, "setup": setup, "t_sim": float(t[-1]), "stats": st,
-            "ndof": int(model.X.ndof if hasattr(model, "X") else
-                        model.FES.ndof if hasattr(model, "FES") else 0),
+            "ndof": int(getattr(model, "ndof", 0)),
             "inertia": model.rigid.inertia,
         }
         del model
@@ -392,17 +392,10 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="coarse mesh, few configurations")
     ap.add_argument("--replot", action="store_true",
                     help="re-analyse the stored raw results instead of running")
-    ap.add_argument("--worker", help=argparse.SUPPRESS)
-    a = ap.parse_args(argv)
-    if a.worker:
-        print(json.dumps(worker(json.loads(a.worker))))
+    a = parse_or_work(ap, worker, argv)
+    if a is None:
         return
-    try:
-        import fmu_pendulum.reduced  # noqa: F401
-        reduced = hasattr(fmu_pendulum.reduced, "ReducedPendulum")
-    except ImportError:
-        reduced = False
-    ref_cfg, chk_cfg, cfgs = configurations(a.quick, reduced)
+    ref_cfg, chk_cfg, cfgs = configurations(a.quick, True)
     suffix = "_quick" if a.quick else ""
     raw_path = RESULTS / f"work_precision{suffix}_raw.json.gz"
     t_start = time.perf_counter()
@@ -438,7 +431,7 @@ def main(argv=None):
                                  f"ω {chk['max_omega_err_ref']:.2e} rad/s (max over scenes)",
         "error_rigid": "rigid ODE with m, I, l of the run's own mesh (closed loop for pid)",
         "cost": "wall s of time stepping per simulated second, setup excluded; Newton iterations per step of dt",
-        "tutorial_baseline": "fmu_pendulum.tutorial_scheme.TutorialPendulum, no per-step stress post-processing "
+        "tutorial_baseline": "pendulum_lab.tutorial_scheme.TutorialPendulum, no per-step stress post-processing "
                              "unless postproc=True",
         "default_rule": f"cheapest FEM setting with max theta error <= {THETA_TOL} rad on every scene vs both references",
         "default": default["label"] if default else "none met the tolerance",

@@ -349,7 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     fmu.add_argument("--fidelity", default="full",
                      help="FMU parameter fidelity: full (nonlinear FEM, the default here: the "
                           "experiment shows the FEM in the loop), reduced (the FMU's default, "
-                          "~1000x faster), rigid")
+                          "much cheaper: README, Benchmarks), rigid")
     fmu.add_argument("--order", type=int, help="FMU parameter order, polynomial order")
     fmu.add_argument("--scheme", default="yoshida4",
                      help="FMU parameter scheme (em2, yoshida4, suzuki4); yoshida4 by default "

@@ -124,11 +124,8 @@ class FMUPlant:
         cb.logger = fmi2CallbackLoggerTYPE(logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:  # formats the printf-style message in C before it reaches the Python logger
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(cb))
-        except Exception:  # pragma: no cover - fmpy without the proxy: messages stay unformatted
-            pass
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(byref(cb))  # formats the printf-style message in C before the logger
         return cb
 
     def initialize(self, t0: float = 0.0):

@@ -1,7 +1,8 @@
 """Deformable 2D pendulum (nonlinear FEM in NGSolve) driven by a hinge torque, packaged as an FMU."""
 from .params import PendulumParams
 from .rigid import RigidPendulum, RigidProperties
-from .fem import FEMPendulum, FEMState, NewtonFailure, SolverOptions
+from .errors import StepFailure
+from .fem import FEMState, FullPendulum, NewtonFailure, SolverOptions
 
-__all__ = ["PendulumParams", "RigidPendulum", "RigidProperties", "FEMPendulum", "FEMState",
-           "NewtonFailure", "SolverOptions"]
+__all__ = ["PendulumParams", "RigidPendulum", "RigidProperties", "FullPendulum", "FEMState",
+           "NewtonFailure", "SolverOptions", "StepFailure"]

@@ -2,4 +2,7 @@
 
 
 class StepFailure(RuntimeError):
-    """A step could not be computed; the model's state is unchanged."""
+    """A step could not be computed; the model's state is unchanged.
+
+    `kind` names the failure in the FMU's log (each fidelity's subclass sets its own)."""
+    kind = "step failure"

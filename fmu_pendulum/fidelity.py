@@ -3,9 +3,11 @@
 `make_model(fidelity, params, theta0, omega0, options)` returns an object with the protocol the
 FMU slave relies on (and nothing else):
 
-    advance(Mz, H, dt_max)   Mz [N m] held over H [s], split into ⌈H/dt_max⌉ equal internal steps
-                             landing on t + H; atomic: raises ValueError (bad input) or
-                             NewtonFailure/RuntimeError (unsolvable) with the state unchanged
+    advance(Mz, H, dt_max)   Mz [N m] held over H [s], split into equal internal steps landing on
+                             t + H by the one rule of `stepping.internal_steps` (⌈H/dt_max⌉,
+                             more when the pendulum turns fast); atomic: raises ValueError (bad
+                             input) or a `StepFailure` (unsolvable, its `kind` names why) with
+                             the state unchanged
     t, theta, omega, alpha   [s], [rad] (unwrapped), [rad/s], [rad/s²]
     energy()                 dict with "kinetic", "strain", "gravity", "total", "work" [J]
     max_von_mises()          [Pa]; NaN where the fidelity has no stress (rigid)
@@ -15,10 +17,11 @@ FMU slave relies on (and nothing else):
     rigid                    `RigidProperties` (mass [kg], inertia [kg m²], l_com [m], g) of the
                              model's mesh
 
-Fidelities: "full" is `FEMPendulum` itself (nonlinear FEM); "reduced" is `ReducedPendulum`
-(floating frame + a few elastic shapes on the same mesh, `fmu_pendulum.reduced`; its step failure
-`ReducedStepFailure` is a `NewtonFailure`); "rigid" is `RigidFidelity`, the rigid ODE with the
-mass properties of the same mesh. A new fidelity registers a factory with `@register("name")`.
+Fidelities: "full" is `FullPendulum` (nonlinear FEM, `fmu_pendulum.fem`); "reduced" is
+`ReducedPendulum` (floating frame + a few elastic shapes on the same mesh, `fmu_pendulum.reduced`);
+"rigid" is `RigidFidelity` (`fmu_pendulum.rigid`), the rigid ODE with the mass properties of the
+same mesh. All three share `stepping.SteppedModel`. A new fidelity registers a factory with
+`@register("name")`.
 
 States travel through the FMI serialization as JSON (`encode_state`/`decode_state`): dataclasses
 defined in this package, numpy arrays as base64 of their raw bytes (bit-exact), floats by repr.
@@ -28,18 +31,16 @@ from __future__ import annotations
 import base64
 import dataclasses
 import importlib
-import math
 from typing import Callable
 
 import numpy as np
 
 from .params import PendulumParams
 
-# Chosen from benchmarks/work_precision.py (README, "Benchmarks"): the cheapest FEM setting with
-# θ error ≤ 1e-4 rad on every scene is the reduced model (1.3e-7 rad from the converged full
-# FEM, 77× cheaper than the tutorial's scheme). For fidelity "full" the cheapest such setting on
-# the default mesh is suzuki4 with internal steps of 0.04 s (6.6e-5 rad); when a shorter
-# communication step forces shorter internal steps, yoshida4 is the cheaper one ("auto").
+# Chosen from benchmarks/work_precision.py (figures in the README, "Benchmarks"): the cheapest
+# setting with θ error ≤ 1e-4 rad on every scene is the reduced model; for fidelity "full" the
+# cheapest such setting on the default mesh is suzuki4 with internal steps of 0.04 s, and when a
+# shorter communication step forces shorter internal steps yoshida4 is the cheaper one ("auto").
 DEFAULT_FIDELITY = "reduced"
 DEFAULT_DT_MAX = 0.04        # [s] largest internal step
 DEFAULT_SCHEME = "auto"      # suzuki4 for internal steps > 0.015 s, yoshida4 below (fem.py)
@@ -67,8 +68,8 @@ def make_model(fidelity: str, params: PendulumParams, theta0: float = 0.0,
 
 @register("full")
 def _full(params, theta0, omega0, options):
-    from .fem import FEMPendulum
-    return FEMPendulum(params, theta0, omega0, options)
+    from .fem import FullPendulum
+    return FullPendulum(params, theta0, omega0, options)
 
 
 @register("reduced")
@@ -77,99 +78,9 @@ def _reduced(params, theta0, omega0, options):
     return ReducedPendulum(params, theta0, omega0)
 
 
-# ---------------------------------------------------------------------- rigid
-@dataclasses.dataclass
-class RigidState:
-    t: float          # [s]
-    theta: float      # [rad]
-    omega: float      # [rad/s]
-    Mz_last: float    # torque of the last step [N m]
-    work: float       # work of the drive torque since t = 0 [J]
-
-    def copy(self) -> "RigidState":
-        return dataclasses.replace(self)
-
-
-class RigidFidelity:
-    """`RigidPendulum` behind the fidelity protocol: I·θ'' = Mz − m g ℓ sin θ.
-
-    m, I, ℓ are integrated over the same mesh the full model would use, so "rigid" and "full"
-    differ only by the elastic correction. There is no stress: `max_von_mises()` is NaN.
-    """
-
-    def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0):
-        from .geometry import make_mesh
-        from .rigid import RigidPendulum, RigidProperties
-        self.p = params.validate()
-        for name, val in (("theta0", theta0), ("omega0", omega0)):
-            if not math.isfinite(float(val)):
-                raise ValueError(f"{name} must be finite, got {val!r}")
-        self.rigid = RigidProperties.from_mesh(make_mesh(self.p), self.p)
-        self._ode = RigidPendulum(self.rigid, theta0, omega0)
-        self.reset()
-
-    def reset(self):
-        self._ode.reset()
-        self._Mz_last = 0.0
-        self._work = 0.0
-
-    @property
-    def t(self) -> float:
-        return self._ode.t
-
-    @property
-    def theta(self) -> float:
-        return self._ode.theta
-
-    @property
-    def omega(self) -> float:
-        return self._ode.omega
-
-    @property
-    def alpha(self) -> float:
-        return float(self.rigid.alpha(self.theta, self._Mz_last))
-
-    def energy(self) -> dict:
-        kin = 0.5 * self.rigid.inertia * self.omega ** 2
-        total = float(self.rigid.energy(self.theta, self.omega))
-        return {"kinetic": kin, "strain": 0.0, "gravity": total - kin, "total": total,
-                "work": self._work}
-
-    def max_von_mises(self) -> float:
-        return math.nan
-
-    def get_state(self) -> RigidState:
-        t, th, om = self._ode.get_state()
-        return RigidState(t, th, om, self._Mz_last, self._work)
-
-    def set_state(self, s: RigidState):
-        self._ode.set_state((s.t, s.theta, s.omega))
-        self._Mz_last, self._work = s.Mz_last, s.work
-
-    def advance(self, Mz: float, H: float, dt_max: float):
-        Mz, H, dt_max = float(Mz), float(H), float(dt_max)
-        if not math.isfinite(Mz):
-            raise ValueError(f"torque Mz must be finite, got {Mz!r}")
-        if not (math.isfinite(H) and H > 0):
-            raise ValueError(f"step must be finite and > 0, got {H!r}")
-        if not (math.isfinite(dt_max) and dt_max > 0):
-            raise ValueError(f"dt_max must be finite and > 0, got {dt_max!r}")
-        start = self.get_state()
-        n = max(1, math.ceil(H / dt_max - 1e-9))  # same splitting rule as FEMPendulum.advance
-        try:
-            for _ in range(n):
-                th = self._ode.theta
-                self._ode.step(Mz, H / n)
-                self._work += Mz * (self._ode.theta - th)  # constant torque: W = Mz Δθ
-        except BaseException:
-            self.set_state(start)
-            raise
-        self._Mz_last = Mz
-        self._ode.t = start.t + H
-
-
 @register("rigid")
 def _rigid(params, theta0, omega0, options):
+    from .rigid import RigidFidelity
     return RigidFidelity(params, theta0, omega0)
 
 

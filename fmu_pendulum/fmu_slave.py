@@ -24,7 +24,8 @@ from fmu_pendulum import fidelity
 # a host may delete the extracted copy the package came from in between (fmpy.simulate_fmu
 # removes its temporary folder), and a later lazy import from it would fail
 import fmu_pendulum.reduced  # noqa: F401
-from fmu_pendulum.fem import SCHEMES, NewtonFailure, SolverOptions
+from fmu_pendulum.errors import StepFailure
+from fmu_pendulum.fem import SCHEMES, SolverOptions
 from fmu_pendulum.params import PendulumParams
 
 STATE_FORMAT = "FEMPendulum-state-1"
@@ -249,12 +250,11 @@ class FEMPendulum(Fmi2Slave):
                       "state unchanged", Fmi2Status.discard)
             return False
         try:
-            # atomic for every fidelity (fidelity protocol; tests/test_fmu_errors.py checks the
-            # state bit for bit after failures), so no per-step snapshot (a reduced-model
-            # get_state is ~2 µs against an ~18 µs advance at 1 ms steps)
+            # atomic for every fidelity (stepping.SteppedModel; tests/test_fmu_errors.py checks
+            # the state bit for bit after failures), so no second snapshot here
             self.model.advance(self.Mz, step_size, self._dt_max)
         except Exception as e:
-            kind = "Newton failure" if isinstance(e, NewtonFailure) else type(e).__name__
+            kind = e.kind if isinstance(e, StepFailure) else type(e).__name__
             self._log(f"doStep discarded at t = {self.time!r}, H = {step_size!r} ({kind}: {e}); "
                       "state restored to the start of the step", Fmi2Status.discard)
             return False

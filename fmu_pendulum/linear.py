@@ -1,9 +1,15 @@
-"""Linear operators of the pendulum on the reference configuration, as SciPy matrices.
+"""The pendulum's operators and loads on the reference configuration: one home for each of them.
 
+On the vector space V of the mesh (dof layout [x-components | y-components]):
 K (small-strain stiffness, thickness included), M (consistent mass ρh), the hinge constraint B
-(mean displacement of the hinge edge, 2 rows) and the reference positions X, on the vector space
-of the full model. Used for the static sag check and by reduced models that need the same mesh
-and material.
+(mean displacement of the hinge edge, 2 rows), the reference positions X (exact coefficients in
+the isoparametric space), the gravity load and the drive traction per unit torque. Every
+fidelity builds on `assemble`; the drive traction's weight and normalisation D are defined here
+and nowhere else.
+
+Drive torque (the tutorial's zero-resultant traction): t = p0 · w(X) · n on the hinge edge with
+w = x/r_rod (zero mean on the symmetric edge, so no net force) and p0 = Mz/D,
+D = ∫ w (X × N)_z ds, which makes the traction's moment about the pivot exactly Mz.
 """
 from __future__ import annotations
 
@@ -11,29 +17,49 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
-from ngsolve import (BilinearForm, CF, GridFunction, InnerProduct, LinearForm, Sym, Grad,
-                     VectorH1, ds, dx, x, y)
+from ngsolve import (BilinearForm, CF, GridFunction, InnerProduct, Integrate, LinearForm, Sym,
+                     Grad, VectorH1, ds, dx, specialcf, x, y)
 
+from .corotation import perp
 from .geometry import HINGE
 from .material import NeoHookean
 from .params import PendulumParams
 from .quadrature import elastic_rules
+from .sparse import to_csr
 
 
-def _csr(mat, n):
-    rows, cols, vals = mat.COO()
-    return sp.csr_matrix((np.asarray(vals), (np.asarray(rows), np.asarray(cols))), shape=(n, n))
+def torque_weight(p: PendulumParams):
+    """w(X) = x / r_rod, the drive traction's distribution over the hinge edge (a CF)."""
+    return x / p.r_rod
+
+
+def torque_normalisation(mesh, p: PendulumParams) -> float:
+    """D = ∫ w (X × N)_z ds over the hinge edge [m²], so that p0 = Mz / D."""
+    N = specialcf.normal(2)
+    return Integrate(torque_weight(p) * (x * N[1] - y * N[0]), mesh,
+                     definedon=mesh.Boundaries(HINGE))
 
 
 @dataclass
 class LinearOperators:
-    V: object            # NGSolve VectorH1 space; dof layout [x-components | y-components]
-    K: sp.csr_matrix     # stiffness [N/m]
-    M: sp.csr_matrix     # mass [kg]
-    B: np.ndarray        # (2, n) hinge constraint: B u = ∫_hinge u ds
-    X: np.ndarray        # reference positions as coefficients
-    f_grav: np.ndarray   # gravity load vector for g = p.g along −y [N]
+    V: object              # NGSolve VectorH1 space; dof layout [x-components | y-components]
+    K: sp.csr_matrix       # small-strain stiffness [N/m]
+    M: sp.csr_matrix       # consistent mass [kg]
+    B: np.ndarray          # (2, n) hinge constraint: B u = ∫_hinge u ds
+    X: np.ndarray          # reference positions as coefficients [m]
+    f_grav: np.ndarray     # gravity load for g = p.g along −y [N] (also when gravity is off)
+    f_torque: np.ndarray   # fixed-direction drive traction per unit torque, ∫ (w/D) N·δu ds [1/m]
+    D: float               # torque normalisation [m²]
+
+    @property
+    def s_vec(self) -> np.ndarray:
+        """Best-fit rotation proxy (tutorial): s·u = ρh ∫ X × u dx = (M J X)·u (uniform ρh)."""
+        return self.M @ perp(self.X)
+
+    @property
+    def c_vec(self) -> np.ndarray:
+        """c·u = ρh ∫ X · u dx = (M X)·u, the proxy's cosine part."""
+        return self.M @ self.X
 
 
 def assemble(mesh, p: PendulumParams, energy_thickness: float | None = None) -> LinearOperators:
@@ -42,6 +68,7 @@ def assemble(mesh, p: PendulumParams, energy_thickness: float | None = None) -> 
     h_e = p.thickness if energy_thickness is None else energy_thickness
     mat = NeoHookean(p)
     V = VectorH1(mesh, order=int(p.order))
+    n = V.ndof
     u, w = V.TnT()
     k = BilinearForm(V, symmetric=False)
     k += h_e * InnerProduct(mat.hooke(Sym(Grad(u))), Sym(Grad(w))) \
@@ -50,45 +77,18 @@ def assemble(mesh, p: PendulumParams, energy_thickness: float | None = None) -> 
     m = BilinearForm(V)
     m += p.rho_area * InnerProduct(u, w) * dx
     m.Assemble()
-    B = np.zeros((2, V.ndof))
-    for i in range(2):
+
+    def load(expr):
         lf = LinearForm(V)
-        lf += w[i] * ds(HINGE)
+        lf += expr
         lf.Assemble()
-        B[i] = lf.vec.FV().NumPy()
-    lf = LinearForm(V)
-    lf += -p.rho_area * p.g * w[1] * dx
-    lf.Assemble()
+        return lf.vec.FV().NumPy().copy()
+
+    B = np.vstack([load(w[0] * ds(HINGE)), load(w[1] * ds(HINGE))])
+    D = torque_normalisation(mesh, p)
+    f_torque = load(torque_weight(p) * InnerProduct(specialcf.normal(2), w) * ds(HINGE)) / D
     gX = GridFunction(V)
     gX.Set(CF((x, y)))
-    return LinearOperators(V, _csr(k.mat, V.ndof), _csr(m.mat, V.ndof), B,
-                           gX.vec.FV().NumPy().copy(), lf.vec.FV().NumPy().copy())
-
-
-def static_sag(ops: LinearOperators) -> GridFunction:
-    """Small-strain static displacement hanging under gravity at θ = 0.
-
-    The hinge fixes translation; the zero-energy rotation about the pivot is fixed by requiring
-    zero best-fit rotation (Xᵀ J M u = 0), which the symmetric gravity load does not excite.
-    """
-    n = ops.V.ndof
-    ns = n // 2
-    JX = np.concatenate([-ops.X[ns:], ops.X[:ns]])
-    rot = ops.M @ JX
-    C = sp.csr_matrix(np.vstack([ops.B, rot / np.linalg.norm(rot) * np.linalg.norm(ops.B[0])]))
-    scale = abs(ops.K).max()
-    A = sp.bmat([[ops.K, scale * C.T], [scale * C, None]], format="csc")
-    rhs = np.concatenate([ops.f_grav, np.zeros(C.shape[0])])
-    sol = spla.spsolve(A, rhs)
-    g = GridFunction(ops.V)
-    g.vec.FV().NumPy()[:] = sol[:n]
-    return g
-
-
-def bar_estimate(p: PendulumParams, total_mass: float) -> float:
-    """1D bar estimate of the static sag where the rod meets the head [m]:
-    δ = g/(E w h) (m_head L + ρ h w L²/2), w the rod width, L = l_center − r_head."""
-    w = 2 * p.r_rod
-    L = p.l_center - p.r_head
-    m_head = total_mass - p.rho_area * w * L
-    return p.g / (p.E * w * p.thickness) * (m_head * L + p.rho_area * w * L * L / 2)
+    return LinearOperators(V, to_csr(k.mat, (n, n)), to_csr(m.mat, (n, n)), B,
+                           gX.vec.FV().NumPy().copy(), load(-p.rho_area * p.g * w[1] * dx),
+                           f_torque, D)

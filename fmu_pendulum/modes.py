@@ -28,6 +28,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .corotation import perp
 from .linear import LinearOperators
 
 _DEPENDENT = 1e-8  # relative M-norm left after projection below which a vector is in the span
@@ -39,12 +40,6 @@ class ModalBasis:
     omega2: np.ndarray       # (m,) Ω² [rad²/s²], ascending within each block
     n_normal: int            # the first n_normal columns are exact normal modes
     frequencies: np.ndarray  # (n_normal,) natural frequencies of the normal modes [Hz]
-
-
-def perp(a: np.ndarray) -> np.ndarray:
-    """J a: every vector dof of a coefficient vector rotated by +90° (layout [x | y])."""
-    n = a.shape[0] // 2
-    return np.concatenate([-a[n:], a[:n]])
 
 
 def frame_constraints(ops: LinearOperators) -> np.ndarray:

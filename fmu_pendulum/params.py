@@ -7,7 +7,7 @@ checked; everything that builds a model calls it first, so a bad value fails wit
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass, fields, replace
 
 G_EARTH = 9.81  # [m/s^2], the tutorial's value
 
@@ -62,9 +62,6 @@ class PendulumParams:
 
     def with_(self, **changes) -> "PendulumParams":
         return replace(self, **changes)
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
     # derived material constants
     @property

@@ -4,8 +4,8 @@ The elastic force ∫ h P(∇u) : ∇w dx is evaluated as Gᵀ·(weights · P(G 
 coefficients to the four components of ∇u at every quadrature point (NGSolve's
 IntegrationRuleSpace supplies the points of the element rule and the weights·|J| of the curved
 mapping). Two sparse products and a few vectorized array operations replace NGSolve's
-element-by-element nonlinear Apply, about four times faster for the same quadrature, which is
-where the full model spends its time.
+element-by-element nonlinear Apply for the same quadrature (faster: the README's benchmarks),
+which is where the full model spends its time.
 """
 from __future__ import annotations
 
@@ -13,6 +13,8 @@ import numpy as np
 import scipy.sparse as sp
 from ngsolve import BilinearForm, Grad, dx
 from ngsolve.comp import IntegrationRuleSpace
+
+from .sparse import to_csr
 
 
 def elastic_rules(mesh, order: int):
@@ -22,11 +24,6 @@ def elastic_rules(mesh, order: int):
     (3e-3 in K·u of the hanging sag at p = 2). The model, its tangent and `linear.assemble`
     all use these rules."""
     return IntegrationRuleSpace(mesh, order=int(order)).GetIntegrationRules()
-
-
-def _csr(mat, shape):
-    rows, cols, vals = mat.COO()
-    return sp.csr_matrix((np.asarray(vals), (np.asarray(rows), np.asarray(cols))), shape=shape)
 
 
 class QuadratureGradient:
@@ -45,12 +42,12 @@ class QuadratureGradient:
                 b = BilinearForm(trialspace=V, testspace=irs)
                 b += Grad(u)[i, j] * q * dx(intrules=rules)
                 b.Assemble()
-                blocks.append(_csr(b.mat, (nq, n)))
+                blocks.append(to_csr(b.mat, (nq, n)))
         weighted = sp.vstack(blocks).tocsr()         # rows carry weight·|J|
         mw = BilinearForm(irs)
         mw += pq * q * dx(intrules=rules)
         mw.Assemble()
-        self.weights = _csr(mw.mat, (nq, nq)).diagonal().copy()
+        self.weights = to_csr(mw.mat, (nq, nq)).diagonal().copy()
         self.nq = nq
         self.G = (sp.diags(np.tile(1.0 / self.weights, 4)) @ weighted).tocsr()
         self.GtW = weighted.T.tocsr()

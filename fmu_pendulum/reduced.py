@@ -36,24 +36,20 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ngsolve import GridFunction, Integrate, LinearForm, InnerProduct, ds, specialcf, x, y
-
-from .fem import NewtonFailure, _check_inputs
-from .geometry import HINGE, make_mesh
+from .corotation import perp, rotate_by
+from .errors import StepFailure
+from .geometry import make_mesh
 from .linear import assemble
 from .material import NeoHookean
-from .modes import ModalBasis, compute_basis, perp
+from .modes import ModalBasis, compute_basis
 from .params import PendulumParams
 from .rigid import RigidProperties
-from .stress import max_von_mises, stress_fields
+from .stepping import COMPOSITIONS, SteppedModel, check_initial
+from .stress import FieldOutputs
 
 DEFAULT_N_MODES = 4
-# rigid sub-flow: Yoshida 4th order (triple jump) and 8th order (Phys. Lett. A 150, 1990, sol. D)
-_Y4 = (1.0 / (2.0 - 2.0 ** (1.0 / 3.0)),)
-_Y4 = (_Y4[0], 1.0 - 2.0 * _Y4[0], _Y4[0])
-_W8 = (0.102799849391985, -1.96061023297549, 1.93813913762276, -0.158240635368243,
-       -1.44485223686048, 0.253693336566229, 0.914844246229740)
-_Y8 = tuple(reversed(_W8)) + (1.0 - 2.0 * sum(_W8),) + _W8
+# rigid sub-flow: Störmer–Verlet composed by Yoshida to 4th or 8th order
+_Y4, _Y8 = COMPOSITIONS["yoshida4"], COMPOSITIONS["yoshida8"]
 # sub-step bounds on (rate × sub-step): measured global θ error on the swing ≲ 1e-10 rad per s
 _ETA4 = 0.005
 _ETA8 = 0.1
@@ -61,8 +57,10 @@ _MAX_RIGID_STAGES = 100_000  # per elastic step; a torque that needs more is ref
 _MAX_SPIN_FRACTION = 0.2      # |ω|/Ω₁ above which the linearized elasticity is not trusted
 
 
-class ReducedStepFailure(NewtonFailure):
-    """The step produced a non-finite state (absurd input); the state is left unchanged."""
+class ReducedStepFailure(StepFailure):
+    """The step left the reduced model's validity or produced a non-finite state; the state is
+    left unchanged."""
+    kind = "reduced-model step failure"
 
 
 @dataclass
@@ -81,22 +79,19 @@ class ReducedState:
                             self.Mz_last, self.work)
 
 
-class ReducedPendulum:
-    """Floating-frame reduced pendulum with the FEMPendulum interface.
+class ReducedPendulum(SteppedModel, FieldOutputs):
+    """Floating-frame reduced pendulum with the full model's interface (fidelity protocol).
 
-    n_modes normal modes (≈ 1, 2.6, 2.9, 6.7 kHz for the default mesh) plus 2–5 static correction
+    n_modes normal modes (frequencies in `modes.frequencies` [Hz]) plus 2–5 static correction
     shapes (torque traction, body-frame gravity, centrifugal, rotated traction for a fixed load).
     """
 
     def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
                  omega0: float = 0.0, n_modes: int = DEFAULT_N_MODES, mesh=None):
         self.p = (params or PendulumParams()).validate()
-        for name, val in (("theta0", theta0), ("omega0", omega0)):
-            if not math.isfinite(float(val)):
-                raise ValueError(f"{name} must be finite, got {val!r}")
+        self.theta0, self.omega0 = check_initial(theta0, omega0)
         if int(n_modes) != n_modes or n_modes < 0:
             raise ValueError(f"n_modes must be an integer >= 0, got {n_modes!r}")
-        self.theta0, self.omega0 = float(theta0), float(omega0)
         self.mesh = mesh if mesh is not None else make_mesh(self.p)
         self.material = NeoHookean(self.p)
         self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
@@ -112,17 +107,7 @@ class ReducedPendulum:
         p, ops = self.p, self.ops
         M, X = ops.M, ops.X
         ns = X.shape[0] // 2
-        # drive traction per unit torque, body frame: f_t = ∫ (w/D) N·δu ds, w = x/r_rod
-        V = ops.V
-        w = V.TestFunction()
-        N = specialcf.normal(2)
-        weight = x / p.r_rod
-        D = Integrate(weight * (x * N[1] - y * N[0]), self.mesh,
-                      definedon=self.mesh.Boundaries(HINGE))
-        lf = LinearForm(V)
-        lf += weight * InnerProduct(N, w) * ds(HINGE)
-        lf.Assemble()
-        f_t = lf.vec.FV().NumPy().copy() / D
+        f_t = ops.f_torque                         # drive traction per unit torque, body frame
         f_grav = ops.f_grav * (p.g_eff / p.g) if p.g > 0 else np.zeros_like(ops.f_grav)
         loads = [f_t, M @ X]                       # drive traction, centrifugal field
         if p.gravity and p.g > 0:
@@ -133,7 +118,7 @@ class ReducedPendulum:
         self.modes: ModalBasis = compute_basis(ops, n_modes, loads)
         Phi = self.modes.Phi
         self.m = Phi.shape[1]
-        self._m5 = 3 * self.m  # offset of (cx·q, cy·q, t_q·q, j_q·q, a·q) in the extended vector
+        self._loads_at = 3 * self.m  # offset of (cx·q, cy·q, t_q·q, j_q·q, a·q) in the extended vector
         self._Om2 = self.modes.omega2.copy()
         self._Om = np.sqrt(self._Om2)
         MPhi = M @ Phi
@@ -150,9 +135,6 @@ class ReducedPendulum:
         self._Fm = np.column_stack([self._cx, self._cy, self._tq, -self._jq, self._a])
         self._Cg = np.vstack([self._G, self._cx, self._cy, self._tq, self._jq, self._a])
         self._f_t, self._f_grav = f_t, f_grav
-        # frame check: the shapes carry no angular momentum and no hinge displacement
-        self.frame_residual = float(np.max(np.abs(np.vstack([ops.B, M @ perp(X)]) @ Phi))
-                                    / max(1e-300, np.max(np.abs(MPhi))))
 
     def _propagator(self, tau: float):
         """Exact flow of q̈ + Ω²q = f over τ for f held constant, as one matrix on an extended
@@ -215,6 +197,9 @@ class ReducedPendulum:
         self._s = state.copy()
         self._y = self._extend(np.asarray(state.q, float), np.asarray(state.v, float))
 
+    def _set_time(self, t: float):
+        self._s.t = t
+
     # ------------------------------------------------------------------ outputs
     @property
     def t(self) -> float:
@@ -236,12 +221,6 @@ class ReducedPendulum:
     def omega(self) -> float:
         """Angular momentum over current inertia L/I [rad/s] (the full model's proxy)."""
         return self._s.L / self._inertia(self._y[: self.m])
-
-    @property
-    def frame_rate(self) -> float:
-        """θ̇ of the body frame [rad/s]."""
-        m = self.m
-        return self._frame_rate(self._s.L, self._y[:m], self._y[m:2 * m])
 
     @property
     def alpha(self) -> float:
@@ -277,28 +256,13 @@ class ReducedPendulum:
         """Body-frame elastic displacement Φq as a coefficient vector (n,) [m]."""
         return self.modes.Phi @ self._y[: self.m]
 
-    def displacement(self):
-        """Global displacement R(θ)(X + Φq) − X as a GridFunction on the model's vector space."""
-        Y = self.ops.X + self.elastic_displacement()
-        n = Y.shape[0] // 2
-        c, s = math.cos(self.theta), math.sin(self.theta)
-        u = np.concatenate([c * Y[:n] - s * Y[n:], s * Y[:n] + c * Y[n:]]) - self.ops.X
-        g = GridFunction(self.ops.V)
-        g.vec.FV().NumPy()[:] = u
-        return g
-
-    def stress(self):
-        """(Cauchy stress, von Mises) GridFunctions of the current state [Pa]."""
-        return stress_fields(self.mesh, self.material, self.p.order, self.displacement())
-
-    def max_von_mises(self) -> float:
-        """Largest von Mises stress of the current state [Pa]."""
-        return max_von_mises(self.mesh, self.material, self.p.order, self.displacement())
+    def displacement_vector(self) -> np.ndarray:
+        """Global displacement R(θ)(X + Φq) − X as coefficients on the vector space (n,) [m]."""
+        return rotate_by(self.ops.X + self.elastic_displacement(), self.theta) - self.ops.X
 
     # ------------------------------------------------------------------ stepping
-    def step(self, Mz: float, dt: float):
-        """Advance by dt [s] with the torque Mz [N m] held; ValueError on bad input, state kept."""
-        Mz, dt = _check_inputs(Mz, dt)
+    def _step(self, Mz: float, dt: float):
+        """One Strang step of dt [s] with the torque Mz [N m] held (module docstring)."""
         st = self._s
         W = self._propagator(0.5 * dt)
         th0, L0, y0 = st.theta, st.L, self._y
@@ -307,9 +271,9 @@ class ReducedPendulum:
         y2 = self._elastic(y1, th1, L1, Mz, W)
         work = st.work
         if Mz != 0.0:
-            m5 = self._m5
+            la = self._loads_at
             if self.p.follower:  # t_q·q is carried in the extended vector
-                work += Mz * (th1 - th0 + float(y2[m5 + 2] - y0[m5 + 2]))
+                work += Mz * (th1 - th0 + float(y2[la + 2] - y0[la + 2]))
             else:
                 work += self._dead_potential(th0, y0, Mz) - self._dead_potential(th1, y2, Mz)
         if not (math.isfinite(th1) and math.isfinite(L1) and math.isfinite(y2.sum())):
@@ -324,22 +288,6 @@ class ReducedPendulum:
         self._y = y2
         self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work)
         self.stats["steps"] += 1
-
-    def advance(self, Mz: float, H: float, dt_max: float):
-        """Advance by H in ⌈H/dt_max⌉ equal steps landing exactly on t + H; atomic."""
-        Mz, H = _check_inputs(Mz, H)
-        if not (math.isfinite(dt_max) and dt_max > 0):
-            raise ValueError(f"dt_max must be finite and > 0, got {dt_max!r}")
-        n = max(1, math.ceil(H / dt_max - 1e-9))
-        t_end = self._s.t + H
-        start, y0 = self._s.copy(), self._y.copy()
-        try:
-            for _ in range(n):
-                self.step(Mz, H / n)
-        except BaseException:
-            self._s, self._y = start, y0
-            raise
-        self._s.t = t_end
 
     def _elastic(self, y, th, L, Mz, W):
         """E(h/2): exact oscillator flow with the body-frame force held at its start value.
@@ -361,7 +309,7 @@ class ReducedPendulum:
     def _torque_coefficients(self, y, Mz):
         """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m]
         (y the extended vector)."""
-        cxq, cyq, tqq, jqq = y[self._m5:self._m5 + 4].tolist()
+        cxq, cyq, tqq, jqq = y[self._loads_at:self._loads_at + 4].tolist()
         Sx, Sy = self._gx + cxq, self._gy + cyq
         if self.p.follower:
             return Mz, Sx, -Sy
@@ -369,7 +317,7 @@ class ReducedPendulum:
 
     def _dead_potential(self, th, y, Mz) -> float:
         """Potential of the fixed-direction drive traction, −Mz f_tᵀ R(θ)(X + Φq) [J]."""
-        tqq, jqq = y[self._m5 + 2:self._m5 + 4].tolist()
+        tqq, jqq = y[self._loads_at + 2:self._loads_at + 4].tolist()
         return -Mz * (math.sin(th) * (1.0 - jqq) + math.cos(th) * tqq)
 
     def _rigid(self, th, L, y, Mz, h):

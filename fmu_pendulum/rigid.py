@@ -1,18 +1,24 @@
 """Rigid-body reference: I·θ'' = M_z − m·g·ℓ·sin θ, with m, I, ℓ integrated from the FEM mesh.
 
-This is the cheap reference every FEM result is checked against (the converged FEM θ agrees with
-it to about 1e-5 rad for the steel pendulum) and the `rigid` fidelity of the FMU.
+This is the cheap reference every FEM result is checked against and, as `RigidFidelity`, the
+`rigid` fidelity of the FMU.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from .errors import StepFailure
 from .params import PendulumParams
+from .stepping import SteppedModel, check_initial, check_inputs
+
+
+class RigidODEFailure(StepFailure):
+    """The rigid ODE could not be integrated over the step (absurd torque)."""
+    kind = "rigid ODE failure"
 
 RTOL = 1e-12
 ATOL = 1e-13
@@ -48,6 +54,15 @@ class RigidProperties:
         """Kinetic plus gravity energy, zero of potential at the pivot height [J]."""
         return 0.5 * self.inertia * omega ** 2 - self.mass * self.g * self.l_com * np.cos(theta)
 
+    def taylor_increment(self, theta: float, omega: float, Mz: float, dt: float) -> float:
+        """Δθ [rad] over dt [s] under the held torque Mz [N m], Taylor series to dt⁴."""
+        k = self.mass * self.g * self.l_com / self.inertia
+        s, c = math.sin(theta), math.cos(theta)
+        a = Mz / self.inertia - k * s
+        j = -k * c * omega
+        q = k * (s * omega * omega - c * a)
+        return dt * (omega + dt * (a / 2 + dt * (j / 6 + dt * q / 24)))
+
 
 class RigidPendulum:
     """Step-by-step rigid ODE with the torque held constant over each step (zero-order hold)."""
@@ -68,11 +83,7 @@ class RigidPendulum:
         self.t, self.theta, self.omega = state
 
     def step(self, Mz: float, dt: float):
-        Mz, dt = float(Mz), float(dt)
-        if not math.isfinite(Mz):
-            raise ValueError(f"torque must be finite, got {Mz!r}")
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"step must be finite and > 0, got {dt!r}")
+        Mz, dt = check_inputs(Mz, dt)
         self.theta, self.omega = integrate(self.props, (self.theta, self.omega), Mz, dt)
         self.t += dt
         return self.theta, self.omega
@@ -84,13 +95,13 @@ def integrate(props: RigidProperties, y0, Mz: float, dt: float):
         a = Mz / props.inertia
         th, om = y0[0] + y0[1] * dt + 0.5 * a * dt * dt, y0[1] + a * dt
         if not (math.isfinite(th) and math.isfinite(om)):
-            raise StepFailure(f"rigid state overflows over dt = {dt!r} with Mz = {Mz!r}")
+            raise RigidODEFailure(f"rigid state overflows over dt = {dt!r} with Mz = {Mz!r}")
         return th, om
     sol = solve_ivp(lambda t, s: (s[1], props.alpha(s[0], Mz)), (0.0, dt), y0,
                     method="DOP853", rtol=RTOL, atol=ATOL)
     th, om = float(sol.y[0, -1]), float(sol.y[1, -1])
     if not (sol.success and math.isfinite(th) and math.isfinite(om)):
-        raise StepFailure(f"rigid ODE integration failed over dt = {dt!r} with Mz = {Mz!r}: "
+        raise RigidODEFailure(f"rigid ODE integration failed over dt = {dt!r} with Mz = {Mz!r}: "
                           f"{sol.message}")
     return th, om
 
@@ -108,3 +119,78 @@ def simulate(props: RigidProperties, theta0: float, omega0: float, torque, t_gri
         Mz = torque(t_grid[k]) if callable(torque) else torque[k]
         th[k + 1], om[k + 1] = integrate(props, (th[k], om[k]), Mz, t_grid[k + 1] - t_grid[k])
     return th, om
+
+
+@dataclass
+class RigidState:
+    t: float          # [s]
+    theta: float      # [rad]
+    omega: float      # [rad/s]
+    Mz_last: float    # torque of the last step [N m]
+    work: float       # work of the drive torque since t = 0 [J]
+
+    def copy(self) -> "RigidState":
+        return replace(self)
+
+
+class RigidFidelity(SteppedModel):
+    """`RigidPendulum` behind the fidelity protocol: I·θ'' = Mz − m g ℓ sin θ.
+
+    m, I, ℓ are integrated over the same mesh the full model would use, so "rigid" and "full"
+    differ only by the elastic correction. There is no stress: `max_von_mises()` is NaN.
+    """
+
+    def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0):
+        from .geometry import make_mesh
+        self.p = params.validate()
+        theta0, omega0 = check_initial(theta0, omega0)
+        self.rigid = RigidProperties.from_mesh(make_mesh(self.p), self.p)
+        self._ode = RigidPendulum(self.rigid, theta0, omega0)
+        self.reset()
+
+    def reset(self):
+        self._ode.reset()
+        self._Mz_last = 0.0
+        self._work = 0.0
+
+    @property
+    def t(self) -> float:
+        return self._ode.t
+
+    @property
+    def theta(self) -> float:
+        return self._ode.theta
+
+    @property
+    def omega(self) -> float:
+        return self._ode.omega
+
+    @property
+    def alpha(self) -> float:
+        return float(self.rigid.alpha(self.theta, self._Mz_last))
+
+    def energy(self) -> dict:
+        kin = 0.5 * self.rigid.inertia * self.omega ** 2
+        total = float(self.rigid.energy(self.theta, self.omega))
+        return {"kinetic": kin, "strain": 0.0, "gravity": total - kin, "total": total,
+                "work": self._work}
+
+    def max_von_mises(self) -> float:
+        return math.nan
+
+    def get_state(self) -> RigidState:
+        t, th, om = self._ode.get_state()
+        return RigidState(t, th, om, self._Mz_last, self._work)
+
+    def set_state(self, s: RigidState):
+        self._ode.set_state((s.t, s.theta, s.omega))
+        self._Mz_last, self._work = s.Mz_last, s.work
+
+    def _set_time(self, t: float):
+        self._ode.t = t
+
+    def _step(self, Mz: float, dt: float):
+        th = self._ode.theta
+        self._ode.step(Mz, dt)
+        self._work += Mz * (self._ode.theta - th)  # constant torque: W = Mz Δθ
+        self._Mz_last = Mz

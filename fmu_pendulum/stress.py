@@ -1,7 +1,9 @@
-"""Stress recovery on request, the same for every FEM fidelity.
+"""Displacement and stress recovery on request, the same for every FEM fidelity.
 
-Cauchy stress interpolated and von Mises (plane stress) projected into H1 of the mesh order,
-from a displacement GridFunction; nothing of this runs while stepping.
+`FieldOutputs` gives a model `displacement()`, `stress()` and `max_von_mises()` from its
+`displacement_vector()` (global displacement coefficients on `self.ops.V` [m]), its mesh,
+material and order: Cauchy stress interpolated and von Mises (plane stress) projected into H1
+of the mesh order. Nothing of this runs while stepping.
 """
 from __future__ import annotations
 
@@ -19,6 +21,20 @@ def stress_fields(mesh, material, order: int, displacement):
     return sig, vm
 
 
-def max_von_mises(mesh, material, order: int, displacement) -> float:
-    """Largest nodal value of the von Mises field [Pa]."""
-    return float(np.max(stress_fields(mesh, material, order, displacement)[1].vec.FV().NumPy()))
+class FieldOutputs:
+    """Field outputs of a model with `ops` (LinearOperators), `mesh`, `material`, `p` and
+    `displacement_vector()`."""
+
+    def displacement(self):
+        """Current global displacement as an NGSolve GridFunction on the vector space [m]."""
+        g = GridFunction(self.ops.V)
+        g.vec.FV().NumPy()[:] = self.displacement_vector()
+        return g
+
+    def stress(self):
+        """(Cauchy stress, von Mises) GridFunctions of the current state [Pa]."""
+        return stress_fields(self.mesh, self.material, self.p.order, self.displacement())
+
+    def max_von_mises(self) -> float:
+        """Largest nodal value of the von Mises field of the current state [Pa]."""
+        return float(np.max(self.stress()[1].vec.FV().NumPy()))

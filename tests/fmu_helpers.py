@@ -79,10 +79,7 @@ def run_fmu(body: str, timeout: float = 120, fmu: str | None = None, prelude: st
 
 
 # ---------------------------------------------------------------------- driver side
-try:
-    from fmpy.fmi1 import FMICallException
-except ImportError:  # pragma: no cover
-    FMICallException = Exception
+from fmpy.fmi1 import FMICallException  # noqa: E402
 
 
 @functools.lru_cache(maxsize=None)

@@ -7,8 +7,8 @@ p0·ω·cof(F)·N turns with the hinge edge and keeps the full moment M.
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fmu_pendulum import FEMPendulum, PendulumParams
-from fmu_pendulum.scenes import SCENES, rigid_reference, run_scene
+from fmu_pendulum import FullPendulum, PendulumParams
+from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
 
 from fem_helpers import COARSE
 
@@ -16,7 +16,7 @@ M = 0.2
 
 
 def _run(follower, t_end=1.3):
-    m = FEMPendulum(PendulumParams(gravity=False, follower=follower, maxh=COARSE))
+    m = FullPendulum(PendulumParams(gravity=False, follower=follower, maxh=COARSE))
     t, th, om = run_scene(m, SCENES["torque"], 0.01, t_end)
     return m, t, th, om
 

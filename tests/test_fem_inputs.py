@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from fmu_pendulum import FEMPendulum, NewtonFailure, PendulumParams, SolverOptions
+from fmu_pendulum import FullPendulum, NewtonFailure, PendulumParams, SolverOptions
 
 from fem_helpers import COARSE
 
 
 @pytest.fixture(scope="module")
 def model():
-    m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=0.3)
+    m = FullPendulum(PendulumParams(maxh=COARSE), theta0=0.3)
     m.step(0.5, 0.01)
     return m
 
@@ -43,7 +43,7 @@ def test_bad_internal_step_raises(model, dt_max):
 
 
 def test_newton_failure_keeps_state_and_model_goes_on():
-    m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
+    m = FullPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
                     options=SolverOptions(max_iter=1, max_halvings=0))
     before = m.get_state()
     with pytest.raises(NewtonFailure):
@@ -56,11 +56,11 @@ def test_newton_failure_keeps_state_and_model_goes_on():
 
 def test_rejected_steps_are_retried_smaller():
     # too few iterations for a big step: the halving mechanism must rescue it
-    m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
+    m = FullPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
                     options=SolverOptions(scheme="yoshida4", max_iter=3))
     m.step(0.0, 0.05)
     assert m.stats["rejections"] >= 1
-    ref = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
+    ref = FullPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
                       options=SolverOptions(scheme="yoshida4"))
     ref.step(0.0, 0.05)
     assert abs(m.theta - ref.theta) < 1e-4  # both accurate; sub-stepping is more so
@@ -77,9 +77,9 @@ def test_invalid_parameters_are_named(bad):
 
 def test_invalid_initial_state_and_scheme():
     with pytest.raises(ValueError, match="theta0"):
-        FEMPendulum(PendulumParams(maxh=COARSE), theta0=math.nan)
+        FullPendulum(PendulumParams(maxh=COARSE), theta0=math.nan)
     with pytest.raises(ValueError, match="scheme"):
-        FEMPendulum(PendulumParams(maxh=COARSE), options=SolverOptions(scheme="rk4"))
+        FullPendulum(PendulumParams(maxh=COARSE), options=SolverOptions(scheme="rk4"))
 
 
 def _run(m, torques):
@@ -92,8 +92,8 @@ def _run(m, torques):
 
 def test_bitwise_determinism_and_replay():
     torques = [0.3, -0.2, 1.0, 0.0, 0.7]
-    a = _run(FEMPendulum(PendulumParams(maxh=COARSE), theta0=0.5), torques)
-    m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=0.5)
+    a = _run(FullPendulum(PendulumParams(maxh=COARSE), theta0=0.5), torques)
+    m = FullPendulum(PendulumParams(maxh=COARSE), theta0=0.5)
     assert _run(m, torques) == a  # exact equality of floats
     m.reset()
     m.advance(torques[0], 0.02, 0.01)

@@ -4,14 +4,15 @@ import math
 import numpy as np
 import pytest
 
-from fmu_pendulum import FEMPendulum, FEMState, PendulumParams
+from fmu_pendulum import FullPendulum, FEMState, PendulumParams
 from fmu_pendulum import linear
+from pendulum_lab import statics
 
 from fem_helpers import COARSE
 
 
 def test_initial_rigid_state_and_consistent_acceleration():
-    m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0, omega0=-2.0)
+    m = FullPendulum(PendulumParams(maxh=COARSE), theta0=1.0, omega0=-2.0)
     assert m.theta == 1.0
     assert m.omega == pytest.approx(-2.0, rel=1e-12)
     assert m.angular_momentum() == pytest.approx(-2.0 * m.rigid.inertia, rel=1e-12)
@@ -26,17 +27,17 @@ def test_initial_rigid_state_and_consistent_acceleration():
 
 
 def test_gravity_off_assembles_no_gravity_term():
-    on = FEMPendulum(PendulumParams(maxh=COARSE, gravity=True))
-    off = FEMPendulum(PendulumParams(maxh=COARSE, gravity=False))
+    on = FullPendulum(PendulumParams(maxh=COARSE, gravity=True))
+    off = FullPendulum(PendulumParams(maxh=COARSE, gravity=False))
     assert "gravity" in on.terms and "gravity" not in off.terms
     assert off.energy()["gravity"] == 0.0
     assert "follower_torque" in on.terms
-    fixed = FEMPendulum(PendulumParams(maxh=COARSE, follower=False))
+    fixed = FullPendulum(PendulumParams(maxh=COARSE, follower=False))
     assert "fixed_torque" in fixed.terms and "follower_torque" not in fixed.terms
 
 
 def test_theta_unwraps_over_full_turns():
-    m = FEMPendulum(PendulumParams(maxh=COARSE, gravity=False), omega0=20.0)
+    m = FullPendulum(PendulumParams(maxh=COARSE, gravity=False), omega0=20.0)
     for _ in range(50):
         m.step(0.0, 0.01)
     assert m.theta > 2 * math.pi + 3.0  # 10 rad, not wrapped into (−π, π]
@@ -45,8 +46,8 @@ def test_theta_unwraps_over_full_turns():
 def test_von_mises_of_hanging_rod_matches_axial_stress():
     """Stress recovery on request: uniaxial rod stress at y = −0.09 from the weight below it."""
     p = PendulumParams()
-    m = FEMPendulum(p)
-    sag = linear.static_sag(linear.assemble(m.mesh, p)).vec.FV().NumPy()
+    m = FullPendulum(p)
+    sag = statics.static_sag(linear.assemble(m.mesh, p)).vec.FV().NumPy()
     st = m.get_state()
     u = np.zeros_like(st.u)
     u[: m.nV] = sag

@@ -49,7 +49,7 @@ def test_second_order_scheme_swing_converges():
 def test_default_mesh_constant_torque():
     """The spec's scene on the default mesh: constant 0.2 N·m, no gravity, 1 s, dt 0.01."""
     e, w, m = scene_error("torque", 0.01, maxh=0.03)
-    assert m.X.ndof > 4000
+    assert m.ndof > 4000
     assert e <= BOUND and w <= BOUND
 
 
@@ -57,10 +57,10 @@ def test_auto_scheme_picks_the_composition_by_step():
     """"auto" (the default) is Yoshida's composition up to 0.015 s and Suzuki's above, bit for
     bit."""
     from fem_helpers import COARSE
-    from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions
+    from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
 
     def run(scheme, dt):
-        m = FEMPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
+        m = FullPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
                         options=SolverOptions(scheme=scheme))
         for _ in range(3):
             m.step(0.1, dt)

@@ -11,7 +11,7 @@ SOLVER_BOUND checks conservation to the Newton error over ~1e3 steps.
 """
 import math
 
-from fmu_pendulum import FEMPendulum, PendulumParams
+from fmu_pendulum import FullPendulum, PendulumParams
 
 from fem_helpers import COARSE
 
@@ -20,7 +20,7 @@ SOLVER_BOUND = 1e-6
 
 
 def test_swing_from_horizontal_10s():
-    m = FEMPendulum(PendulumParams(gravity=True, maxh=COARSE), theta0=math.pi / 2)
+    m = FullPendulum(PendulumParams(gravity=True, maxh=COARSE), theta0=math.pi / 2)
     scale = m.rigid.mass * m.rigid.g * m.rigid.l_com  # the swing's energy range
     e0 = m.energy()["total"]
     th_max, drift = 0.0, 0.0
@@ -37,7 +37,7 @@ def test_swing_from_horizontal_10s():
 
 
 def test_free_spin_20rad_s_5s():
-    m = FEMPendulum(PendulumParams(gravity=False, maxh=COARSE), omega0=20.0)
+    m = FullPendulum(PendulumParams(gravity=False, maxh=COARSE), omega0=20.0)
     e0, l0 = m.energy()["total"], m.angular_momentum()
     th_prev, monotone = m.theta, True
     for _ in range(500):
@@ -52,7 +52,7 @@ def test_free_spin_20rad_s_5s():
 
 
 def _spin_up(dt):
-    m = FEMPendulum(PendulumParams(gravity=False, maxh=COARSE))
+    m = FullPendulum(PendulumParams(gravity=False, maxh=COARSE))
     e0 = m.energy()["total"]
     for _ in range(round(1.0 / dt)):
         m.step(2.0, dt)
@@ -82,7 +82,7 @@ def test_advance_refines_internal_steps_for_fast_rotation():
     from fmu_pendulum import SolverOptions
 
     def spin_up(dtheta_max):
-        m = FEMPendulum(PendulumParams(gravity=False, maxh=COARSE),
+        m = FullPendulum(PendulumParams(gravity=False, maxh=COARSE),
                         options=SolverOptions(scheme="suzuki4", dtheta_max=dtheta_max))
         n = 55  # 2.2 s at 1 N·m: up to 50 rad/s
         for _ in range(n):

@@ -8,8 +8,10 @@ must match the 1D bar estimate δ = g/(E w h)(m_head L + ρ h w L²/2) ≈ 2.45e
 import numpy as np
 import pytest
 
-from fmu_pendulum import FEMPendulum, PendulumParams
+from fmu_pendulum import FullPendulum, PendulumParams
 from fmu_pendulum import linear
+from fmu_pendulum.corotation import rotate_by
+from pendulum_lab import statics
 
 P = PendulumParams()
 POINT = (0.0, -(P.l_center - P.r_head))
@@ -17,18 +19,18 @@ POINT = (0.0, -(P.l_center - P.r_head))
 
 @pytest.fixture(scope="module")
 def model():
-    return FEMPendulum(P)
+    return FullPendulum(P)
 
 
 def test_static_sag_matches_bar_estimate(model):
     ops = linear.assemble(model.mesh, P)
-    sag = linear.static_sag(ops)(model.mesh(*POINT))[1]
-    est = linear.bar_estimate(P, model.rigid.mass)
+    sag = statics.static_sag(ops)(model.mesh(*POINT))[1]
+    est = statics.bar_estimate(P, model.rigid.mass)
     assert 2e-8 < est < 3e-8
     assert sag < 0
     assert abs(-sag - est) / est < 0.10
 
-    no_h = linear.static_sag(linear.assemble(model.mesh, P, energy_thickness=1.0))
+    no_h = statics.static_sag(linear.assemble(model.mesh, P, energy_thickness=1.0))
     sag_tutorial = no_h(model.mesh(*POINT))[1]
     assert sag / sag_tutorial == pytest.approx(1.0 / P.thickness, rel=1e-6)
 
@@ -36,9 +38,9 @@ def test_static_sag_matches_bar_estimate(model):
 def test_dynamic_model_internal_force_carries_thickness(model):
     """The integrator's own elastic force equals h·K·u for a small displacement."""
     ops = linear.assemble(model.mesh, P)
-    u = linear.static_sag(ops).vec.FV().NumPy().copy()
-    model._begin_step(u)
-    f = model._internal_force(u)
+    u = statics.static_sag(ops).vec.FV().NumPy().copy()
+    model.elastic.begin_step(u)
+    f = model.elastic.force(u)
     ku = ops.K @ u
     # relative difference is the Neo-Hookean nonlinearity at strain ~1e-7
     assert np.linalg.norm(f - ku) <= 1e-5 * np.linalg.norm(ku)
@@ -50,23 +52,22 @@ def test_vectorized_force_equals_ngsolve_form(model):
 
     V = model.V
     rng = np.random.default_rng(1)
-    u_old = np.zeros(model.X.ndof)
-    u_new = np.zeros(model.X.ndof)
-    rot = model._rotate_V(model._X, np.cos(2.0), np.sin(2.0)) - model._X
-    u_old[: model.nV] = rot + 1e-6 * rng.standard_normal(model.nV)
-    u_new[: model.nV] = rot + 1e-6 * rng.standard_normal(model.nV)
-    model._begin_step(u_old)
-    f = model._internal_force(u_new)
+    X = model.ops.X
+    rot = rotate_by(X, 2.0) - X
+    u_old = rot + 1e-6 * rng.standard_normal(model.nV)
+    u_new = rot + 1e-6 * rng.standard_normal(model.nV)
+    model.elastic.begin_step(u_old)
+    f = model.elastic.force(u_new)
 
     g_old, g_new = GridFunction(V), GridFunction(V)
-    g_old.vec.FV().NumPy()[:] = u_old[: model.nV]
+    g_old.vec.FV().NumPy()[:] = u_old
     u, w = V.TnT()
     F1, F0 = Id(2) + Grad(u), Id(2) + Grad(g_old)
     Pcf = (Id(2) + 0.5 * (Grad(u) + Grad(g_old))) * model.material.pk2(
         0.5 * (F1.trans * F1 + F0.trans * F0))
     a = BilinearForm(V, nonassemble=True)
-    a += P.thickness * InnerProduct(Pcf, Grad(w)) * dx(intrules=model._quad.rules)
-    g_new.vec.FV().NumPy()[:] = u_new[: model.nV]
+    a += P.thickness * InnerProduct(Pcf, Grad(w)) * dx(intrules=model.elastic.rules)
+    g_new.vec.FV().NumPy()[:] = u_new
     r = g_new.vec.CreateVector()
     a.Apply(g_new.vec, r)
     ref = r.FV().NumPy()

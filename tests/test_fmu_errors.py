@@ -54,7 +54,11 @@ def test_bad_steps_are_discarded_logged_and_lose_nothing(fidelity):
 # rotation since 6e97c06, so 1e4 N m over 0.1 s now grinds on for minutes), Newton diverges
 # after the halvings (measured 4.8 s, 1178 iterations, at maxh 0.06); reduced — 1e300 N m
 # overflows the state (a NewtonFailure subclass, or the ValueError of the NaN sub-step count)
-STEP_FAILURES = {"full": (1e7, 0.01, "Newton failure"), "reduced": (1e300, 0.01, "")}
+# (torque [N m], step [s], the failure's kind in the log): 1e7 N m would need 1e5 internal
+# steps (refused by the shared step rule); 1e4 N m spins the reduced model past its validity
+# (spin rate > 0.2 Ω₁) within the step, a reduced-model failure, not a Newton one
+STEP_FAILURES = {"full": (1e7, 0.01, "step refused"),
+                 "reduced": (1e4, 0.01, "reduced-model step failure")}
 
 
 @pytest.mark.parametrize("fidelity", sorted(STEP_FAILURES))

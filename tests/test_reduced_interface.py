@@ -1,4 +1,4 @@
-"""ReducedPendulum speaks the FEMPendulum protocol: state copy/restore, advance, errors, reset,
+"""ReducedPendulum speaks the FullPendulum protocol: state copy/restore, advance, errors, reset,
 and stress/deformation recovered from the reduced state by the full model's method."""
 import math
 
@@ -7,7 +7,7 @@ import pytest
 from ngsolve import GridFunction, Grad, H1, Id, Integrate
 
 from fmu_pendulum import PendulumParams
-from fmu_pendulum.linear import static_sag
+from pendulum_lab.statics import static_sag
 from fmu_pendulum.material import NeoHookean
 from fmu_pendulum.reduced import ReducedPendulum
 

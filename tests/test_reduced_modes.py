@@ -8,8 +8,10 @@ import pytest
 import scipy.linalg as sla
 
 from fmu_pendulum.geometry import make_mesh
-from fmu_pendulum.linear import assemble, static_sag
-from fmu_pendulum.modes import compute_basis, frame_constraints, perp
+from fmu_pendulum.linear import assemble
+from pendulum_lab.statics import static_sag
+from fmu_pendulum.corotation import perp
+from fmu_pendulum.modes import compute_basis, frame_constraints
 from fmu_pendulum.params import PendulumParams
 from fmu_pendulum.reduced import ReducedPendulum
 

@@ -10,9 +10,9 @@ time error (its dt 0.01 vs 0.005 difference); the elastic correction θ_full −
 import numpy as np
 import pytest
 
-from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions
+from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
 from fmu_pendulum.reduced import ReducedPendulum
-from fmu_pendulum.scenes import SCENES, rigid_reference, run_scene
+from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
 
 T_END = 0.5
 DT = 0.01
@@ -22,7 +22,7 @@ DT = 0.01
 def test_reduced_agrees_with_full_and_rigid(name):
     sc = SCENES[name]
     p = PendulumParams(maxh=0.06, gravity=sc.gravity, follower=sc.follower)
-    full = FEMPendulum(p, sc.theta0, sc.omega0, SolverOptions(scheme="suzuki4"))
+    full = FullPendulum(p, sc.theta0, sc.omega0, SolverOptions(scheme="suzuki4"))
     red = ReducedPendulum(p, sc.theta0, sc.omega0, mesh=full.mesh)
     t, th_full, om_full = run_scene(full, sc, DT, T_END)
     _, th_red, om_red = run_scene(red, sc, DT, T_END)

@@ -1,4 +1,4 @@
-"""The cheap cases of the stress suite (benchmarks/stability.py) as tests, with the suite's bounds.
+"""The cheap cases of the stress suite (pendulum_lab.stress_suite) as tests, with the suite's bounds.
 
 Same worker and same pass/fail rule as the suite, shortened horizons, coarse mesh maxh = 0.06
 (1884 dofs). The coarse mesh is enough for what is asserted: energy and angular-momentum
@@ -7,18 +7,11 @@ the same material and the same rigid-body motion (work_precision shows θ is mes
 ~1e-6 rad; the full suite runs the swing, spin-up, torque-step and communication-step cases on
 the default mesh, see docs/benchmarks.md). Each case costs 1–5 s.
 """
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import pytest
 
-_BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
-sys.path.insert(0, str(_BENCH))
-_spec = importlib.util.spec_from_file_location("bench_stability", _BENCH / "stability.py")
-stability = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(stability)
+from pendulum_lab import stress_suite as stability
 
 COARSE = 0.06
 CASES = {c["case"]: c for c in stability.cases(quick=True, tutorial=False)}
@@ -26,7 +19,7 @@ CASES = {c["case"]: c for c in stability.cases(quick=True, tutorial=False)}
 
 def _run(name, **override):
     c = dict(CASES[name], maxh=COARSE, **override)
-    r = stability.worker(c)
+    r = stability.run_case(c)
     ok, why = stability.verdict(c, r)
     return c, r, ok, why
 

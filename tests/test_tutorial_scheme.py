@@ -6,14 +6,14 @@ acceleration has a velocity error of α·dt/2 from the first step on, so θ lags
 independent of the mesh, and the rigid reference is integrated from the same mesh, so the coarse
 mesh maxh=0.06 (1884 dofs, ~30 ms per tutorial step) is enough; on it the measured lag is
 2.33e-2 rad against the predicted 2.26e-2 (3 %), the dt=0.02 lag is 2.0× the dt=0.01 one, and
-FEMPendulum (em2, dt=0.01) stays at 3.9e-4 rad.
+FullPendulum (em2, dt=0.01) stays at 3.9e-4 rad.
 """
 import numpy as np
 import pytest
 
-from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions
-from fmu_pendulum.scenes import SCENES, rigid_reference, run_scene
-from fmu_pendulum.tutorial_scheme import TutorialPendulum
+from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
+from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
+from pendulum_lab.tutorial_scheme import TutorialPendulum
 
 SCENE = SCENES["torque"]
 P = PendulumParams(maxh=0.06, gravity=SCENE.gravity)
@@ -44,7 +44,7 @@ def test_tutorial_lags_by_half_step_acceleration(tutorial):
 
 
 def test_our_scheme_has_no_lag():
-    model = FEMPendulum(P, options=SolverOptions(scheme="em2"))
+    model = FullPendulum(P, options=SolverOptions(scheme="em2"))
     _, err_max = _final_error(model, 0.01)
     assert err_max < 1e-3  # 20x below the tutorial's lag
 

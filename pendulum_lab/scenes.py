@@ -50,13 +50,13 @@ def run_scene(model, scene: Scene, dt: float, t_end: float | None = None):
 
 
 def rigid_reference(props, scene: Scene, t):
-    from .rigid import simulate
+    from fmu_pendulum.rigid import simulate
     return simulate(props, scene.theta0, scene.omega0, scene.torque, t)
 
 
 def main(argv=None):
-    from .fem import FEMPendulum
-    from .params import PendulumParams
+    from fmu_pendulum.fem import FullPendulum
+    from fmu_pendulum.params import PendulumParams
 
     ap = argparse.ArgumentParser(description="Run one scene with the full FEM model and "
                                  "compare θ with the rigid-body ODE.")
@@ -66,13 +66,13 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=None, help="horizon [s]")
     a = ap.parse_args(argv)
     sc = SCENES[a.scene]
-    m = FEMPendulum(PendulumParams(gravity=sc.gravity, follower=sc.follower, maxh=a.maxh),
+    m = FullPendulum(PendulumParams(gravity=sc.gravity, follower=sc.follower, maxh=a.maxh),
                     theta0=sc.theta0, omega0=sc.omega0)
     t0 = time.perf_counter()
     t, th, om = run_scene(m, sc, a.dt, a.t_end)
     wall = time.perf_counter() - t0
     thr, omr = rigid_reference(m.rigid, sc, t)
-    print(f"scene {sc.name}: dt={a.dt} maxh={a.maxh} dofs={m.X.ndof}")
+    print(f"scene {sc.name}: dt={a.dt} maxh={a.maxh} dofs={m.ndof}")
     print(f"{'t [s]':>8} {'theta FEM':>12} {'theta rigid':>12} {'diff':>10}")
     for k in np.linspace(0, len(t) - 1, 11).astype(int):
         print(f"{t[k]:8.3f} {th[k]:12.6f} {thr[k]:12.6f} {th[k] - thr[k]:10.2e}")

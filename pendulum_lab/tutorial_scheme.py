@@ -1,7 +1,7 @@
 """The tutorial's own time integration, kept as the baseline the benchmarks measure against.
 
 This reproduces the scheme of ``fem_pendulum_torque_tutorial.txt`` (section 2.6–2.7) step for
-step, with the SAME physics as `fmu_pendulum.fem.FEMPendulum` so that only the scheme differs:
+step, with the SAME physics as `fmu_pendulum.fem.FullPendulum` so that only the scheme differs:
 
 * same mesh (`make_mesh`), same material (`NeoHookean`, strain energy multiplied by the thickness
   h — the tutorial itself forgot that factor), same follower / fixed traction with the D_eff
@@ -38,10 +38,12 @@ from ngsolve import (CF, BilinearForm, Cof, GridFunction, Grad, H1, Id, InnerPro
                      dx, specialcf, x, y)
 from ngsolve.solvers import NewtonMinimization
 
-from .geometry import HINGE, MATERIAL, make_mesh
-from .material import NeoHookean
-from .params import PendulumParams
-from .rigid import RigidProperties
+from fmu_pendulum.geometry import HINGE, MATERIAL, make_mesh
+from fmu_pendulum.linear import torque_normalisation, torque_weight
+from fmu_pendulum.material import NeoHookean
+from fmu_pendulum.params import PendulumParams
+from fmu_pendulum.rigid import RigidProperties
+from fmu_pendulum.stepping import check_inputs
 
 
 class TutorialPendulum:
@@ -92,11 +94,9 @@ class TutorialPendulum:
 
         r = CF((x, y))
         N_ref = specialcf.normal(2)
-        weight = x / p.r_rod
-        traction_amplitude = self.p0 * weight
-        torque_moment_arm = -(r[0] * N_ref[1] - r[1] * N_ref[0])
-        self.D_eff = Integrate(weight * torque_moment_arm, mesh,
-                               definedon=mesh.Boundaries(HINGE))
+        traction_amplitude = self.p0 * torque_weight(p)
+        # the tutorial's D_eff uses the moment arm −(X × N)_z: the same normalisation, sign flipped
+        self.D_eff = -torque_normalisation(mesh, p)
         if p.follower:
             Fb = Id(2) + Grad(u).Trace()
             nJ_s = Cof(Fb) * N_ref
@@ -135,11 +135,7 @@ class TutorialPendulum:
     # ------------------------------------------------------------------ stepping (tutorial run_simulation)
     def step(self, Mz: float, dt: float):
         """One Newmark step of dt [s] with drive torque Mz [N m]. Newton failure is only counted."""
-        Mz, dt = float(Mz), float(dt)
-        if not math.isfinite(Mz):
-            raise ValueError(f"torque Mz must be finite, got {Mz!r}")
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"step must be finite and > 0, got {dt!r}")
+        Mz, dt = check_inputs(Mz, dt)
         self.tau.Set(dt)
         self.p0.Set(Mz / self.D_eff)
         self.gf_u_old.vec.data = self.gf_u.vec
@@ -180,6 +176,11 @@ class TutorialPendulum:
         return float(np.arctan2(s_num / denom, c_num / denom))
 
     # ------------------------------------------------------------------ outputs
+    @property
+    def ndof(self) -> int:
+        """Unknowns of the nonlinear system (displacement and hinge multipliers)."""
+        return self.FES.ndof
+
     @property
     def theta(self) -> float:
         """Best-fit rotation angle [rad], unwrapped over full turns."""
