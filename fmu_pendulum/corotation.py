@@ -42,6 +42,19 @@ def rotate_with_pair(a: np.ndarray, n: int, angle: float, angle_pair: float) -> 
     return out
 
 
+def rotate_exactly(x: np.ndarray, d: np.ndarray, M, sigma: float = 1.0) -> np.ndarray:
+    """x + d with the rigid rotation part of d (its M-projection δθ on J x) scaled by σ and
+    applied as an exact rotation [m].
+
+    A linearized rotation δθ·J x stretches the body by δθ²/2, a spurious strain far larger
+    than a stiff body's real one that the next Newton iteration would have to undo; rotating
+    exactly removes it, so the iteration only has to resolve the elastic part.
+    """
+    Mx = M @ x
+    dth = float(perp(Mx) @ d) / float(x @ Mx)
+    return rotate_by(x, sigma * dth) + (d - dth * perp(x))
+
+
 def unwrap(prev: float, wrapped: float) -> float:
     """The angle equal to `wrapped` modulo 2π that is nearest to `prev` [rad]."""
     return prev + math.remainder(wrapped - prev, 2 * math.pi)

@@ -14,13 +14,14 @@ bounded where plain Newmark on total-Lagrangian displacements blows up. There is
 state, so a torque that jumps between steps acts over the whole step (no half-step lag). The step
 is composed to fourth order (`stepping.COMPOSITIONS`).
 
-Nonlinear solve: quasi-Newton with the reference tangent (2/dt²) M + ½ K₀, factorized once per
-dt and rotated to the current angle (the tangent of a rigidly rotated body is Q K₀ Qᵀ with Q the
-block rotation of all vector dofs and of the two hinge multipliers). Each iteration is then one
-vectorized residual (elastic.py), one back-substitution and two vector rotations. If it contracts
-slowly the step switches to full Newton with the exact, non-symmetric tangent. A step whose Newton
-iteration fails is rejected and retried as two half steps, recursively; when that also fails,
-`NewtonFailure` is raised with the state unchanged.
+Nonlinear solve: quasi-Newton with the co-rotated tangent (2/dt²) M + ½ K_T(ū) of tangent.py
+(K_T with the stress stiffening of the deformation ū it was built at; ū = 0, the small-strain
+K₀, until the body deforms enough to matter), rotated to the current angle as Q_mid A Q_n+1ᵀ.
+Each iteration is one vectorized residual (elastic.py), one back-substitution and two vector
+rotations; the predictor carries the last stage's co-rotated deformation rate on. A slow
+contraction refreshes the tangent at the iterate, a still slow one switches to full Newton. A
+step whose Newton iteration fails is retried as two half steps, recursively; when that also
+fails, `NewtonFailure` is raised with the state unchanged.
 """
 from __future__ import annotations
 
@@ -30,9 +31,10 @@ from dataclasses import dataclass
 import ngsolve as ngs
 import numpy as np
 from ngsolve import (BilinearForm, Cof, FESpace, GridFunction, Grad, Id, InnerProduct,
-                     NumberSpace, Parameter, Sym, ds, dx, specialcf)
+                     NumberSpace, Parameter, ds, specialcf)
 
-from .corotation import perp, rotate_by, rotate_with_pair, unwrap
+from .beam import static_deflection
+from .corotation import perp, rotate_by, rotate_exactly, rotate_with_pair, unwrap
 from .elastic import ElasticForce
 from .errors import StepFailure
 from .geometry import HINGE, make_mesh
@@ -42,6 +44,8 @@ from .params import PendulumParams
 from .rigid import RigidProperties
 from .stepping import COMPOSITIONS, DTHETA_MAX, SteppedModel, check_initial
 from .stress import FieldOutputs
+from .tangent import CorotatedTangent, ExactTangent
+
 
 ngs.SetNumThreads(1)  # one thread: bit-for-bit reproducible assembly and solves
 
@@ -56,15 +60,23 @@ class NewtonFailure(StepFailure):
 # above. A communication step below dt_max forces a small internal step, where Suzuki's
 # accuracy is wasted.
 AUTO_YOSHIDA_UP_TO = 0.015
+# Newton tolerance: the displacement error left is a fixed fraction of the body's elastic
+# deflection scale (it sets the energy balance and the stress accuracy), never below the floor
+# (which holds for the steel default: 1e-10 m); TOL_REL from the flexible scenes' energy balance
+# in the stress suite (benchmarks/results/stability.md)
+TOL_REL = 5e-7
+TOL_FLOOR = 1e-10
 SCHEMES = ("em2", "yoshida4", "suzuki4", "auto")
 
 
 @dataclass
 class SolverOptions:
     scheme: str = "auto"        # one of SCHEMES
-    tol_u: float = 1e-10        # Newton stops when max |Δu| < tol_u [m]
+    tol_u: float | None = None  # Newton stops when max |Δu| < tol_u [m]; None: TOL_REL times
+                                # the body's static deflection (beam.py), at least TOL_FLOOR
     max_iter: int = 25          # iterations per attempt
-    slow_rate: float = 0.3      # quasi-Newton contraction above this switches to full Newton
+    refresh_rate: float = 0.3     # quasi-Newton contraction above this refreshes the tangent
+    slow_rate: float = 0.3      # contraction above this with a fresh tangent: full Newton
     max_halvings: int = 6       # a failing step is split into at most 2**max_halvings sub-steps
     dtheta_max: float = DTHETA_MAX  # largest rotation per internal step of advance() [rad]
     compile: bool = True        # compile the coefficient-function trees (Compile())
@@ -81,10 +93,14 @@ class FEMState:
     Mz_last: float
     work: float          # work done by the drive torque since the start [J]
     geo_rot: float = 0.0  # geometric stiffness along the rigid rotation at the end of the step
+    u_tan: np.ndarray | None = None   # co-rotated displacement of the Newton tangent (None: 0)
+    du_bar: np.ndarray | None = None  # co-rotated displacement rate of the last stage [m/s]
 
     def copy(self) -> "FEMState":
+        def c(a):
+            return None if a is None else a.copy()
         return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last,
-                        self.work, self.geo_rot)
+                        self.work, self.geo_rot, c(self.u_tan), c(self.du_bar))
 
 
 class FullPendulum(SteppedModel, FieldOutputs):
@@ -104,16 +120,19 @@ class FullPendulum(SteppedModel, FieldOutputs):
         if self.opt.scheme not in SCHEMES:
             raise ValueError(f"unknown scheme {self.opt.scheme!r}, choose from {sorted(SCHEMES)}")
         self.dtheta_max = self.opt.dtheta_max
+        self.tol_u = self.opt.tol_u if self.opt.tol_u is not None else \
+            max(TOL_FLOOR, TOL_REL * static_deflection(self.p))
         self.mesh = mesh if mesh is not None else make_mesh(self.p)
         self.material = NeoHookean(self.p)
         self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
         self.ops = assemble(self.mesh, self.p)
         self.stats = {"steps": 0, "newton_iterations": 0, "rejections": 0,
-                      "factorizations": 0, "full_newton_steps": 0}
+                      "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0}
         self._build_spaces()
         self._build_forms()
         self._precompute_vectors()
-        self._inverses = {}
+        self.tangent = CorotatedTangent(self.fes, self.nV, self.p, self.material,
+                                        self.elastic.rules, self._hinge_form(), self._X, self._M)
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -143,7 +162,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
     def _build_forms(self):
         p, mat = self.p, self.material
         (u, _, _), (w, _, _) = self.fes.TnT()
-        un = self.gf_old.components[0]
+        un = self.gf_old.components[0]  # u_n
         self._kappa = p.E * p.thickness
         self.elastic = ElasticForce(self.mesh, self.V, mat, p.order, p.thickness)
         rules = self.elastic.rules
@@ -153,37 +172,8 @@ class FullPendulum(SteppedModel, FieldOutputs):
         t_follow = self._p0 * torque_weight(p) * (Cof(Fb) * specialcf.normal(2))
         self._a_follow = BilinearForm(self.fes, nonassemble=True)
         self._a_follow += self._cf(-InnerProduct(t_follow, w)) * ds(HINGE)
-        # exact tangent (fallback only): the energy-momentum residual plus the inertia term
-        Fn1, Fn = Id(2) + Grad(u), Id(2) + Grad(un)
-        C_avg = 0.5 * (Fn1.trans * Fn1 + Fn.trans * Fn)
-        P = (Id(2) + 0.5 * (Grad(u) + Grad(un))) * mat.pk2(C_avg)
-        self._c_mass = Parameter(1.0)  # 2/dt²
-        self._a_tangent = BilinearForm(self.fes)
-        self._a_tangent += self._cf(p.thickness * InnerProduct(P, Grad(w))) * dx(intrules=rules)
-        self._a_tangent += self._c_mass * p.rho_area * InnerProduct(u, w) * dx
-        self._a_tangent += self._hinge_form()
-        if p.follower:
-            self._a_tangent += self._cf(-InnerProduct(t_follow, w)) * ds(HINGE)
-
-    def _reference_inverse(self, dt: float):
-        """((2/dt²) M + ½ K₀ with the hinge rows)⁻¹, factorized once per distinct dt."""
-        dt = abs(dt)  # the matrix depends on dt² only; backward sub-steps share it
-        inv = self._inverses.get(dt)
-        if inv is None:
-            p, mat = self.p, self.material
-            (u, _, _), (w, _, _) = self.fes.TnT()
-            a = BilinearForm(self.fes, symmetric=True)
-            a += 2.0 / dt ** 2 * p.rho_area * InnerProduct(u, w) * dx
-            a += 0.5 * p.thickness * InnerProduct(mat.hooke(Sym(Grad(u))), Sym(Grad(w))) \
-                * dx(intrules=self.elastic.rules)
-            a += self._hinge_form()
-            a.Assemble()
-            inv = a.mat.Inverse(self.fes.FreeDofs(), inverse="sparsecholesky")
-            if len(self._inverses) >= 4:  # a variable-step master must not grow this forever
-                self._inverses.pop(next(iter(self._inverses)))
-            self._inverses[dt] = (a, inv)
-            self.stats["factorizations"] += 1
-        return self._inverses[dt][1]
+        self.exact = ExactTangent(self.fes, p, mat, rules, self._hinge_form(), un, self._cf,
+                                  t_follow if p.follower else None)
 
     def _precompute_vectors(self):
         ops, p = self.ops, self.p
@@ -206,13 +196,15 @@ class FullPendulum(SteppedModel, FieldOutputs):
         u[: self.nV] = xr - self._X
         v = np.zeros(self.fes.ndof)
         v[: self.nV] = self.omega0 * perp(xr)
+        self._zero_tan = np.zeros(self.nV)
         self._state = FEMState(0.0, u, v, self.theta0, 0.0, 0.0)
 
     def get_state(self) -> FEMState:
         return self._state.copy()
 
     def set_state(self, state: FEMState):
-        if state.u.shape != (self.fes.ndof,) or state.v.shape != (self.fes.ndof,):
+        if state.u.shape != (self.fes.ndof,) or state.v.shape != (self.fes.ndof,) or any(
+                a is not None and a.shape != (self.nV,) for a in (state.u_tan, state.du_bar)):
             raise ValueError("state does not belong to this mesh")
         self._state = state.copy()
 
@@ -294,6 +286,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         st = self._state
         self._u_old[:] = st.u
         self._p0.Set(Mz / self.ops.D if self.p.follower else 0.0)
+        self._u_tan = self._zero_tan if st.u_tan is None else st.u_tan
         self._predict(st, Mz, dt)
         self.elastic.begin_step(self._u_old[: self.nV])
         geo_rot = self._newton(st, Mz, dt)
@@ -304,8 +297,12 @@ class FullPendulum(SteppedModel, FieldOutputs):
         Taylor increment, mapped through the midpoint rule's rotation kinematics (a rotation by
         ω·dt becomes 2·atan(ω·dt/2))."""
         nV, u, uo = self.nV, self._u, self._u_old
-        dth = 2.0 * math.atan(0.5 * self.rigid.taylor_increment(st.theta, self.omega, Mz, dt))
-        u[:nV] = rotate_by(self._X + uo[:nV], dth) - self._X
+        om = self.omega
+        dth = 2.0 * math.atan(0.5 * self.rigid.taylor_increment(st.theta, om, Mz, dt))
+        xo = self._X + uo[:nV]
+        if st.du_bar is not None:  # the last stage's co-rotated elastic rate, carried on
+            xo = xo + dt * rotate_by(st.du_bar, st.theta)
+        u[:nV] = rotate_by(xo, dth) - self._X
         u[nV:] = uo[nV:]
 
     def _constant_loads(self, Mz: float) -> np.ndarray:
@@ -324,7 +321,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         f_const = self._constant_loads(Mz)
         Mv = self._M @ (self._u_old[:nV] + dt * st.v[:nV])  # inertia: c M (u − u_n − dt v_n)
         torque_on = self.p.follower and Mz != 0.0
-        full, last = False, math.inf
+        full, fresh, last = False, False, math.inf
         for it in range(1, opt.max_iter + 1):
             geo_rot, xMx = self._residual(c, Mv, f_const, torque_on)
             if full:
@@ -333,13 +330,18 @@ class FullPendulum(SteppedModel, FieldOutputs):
                 dun, sigma = self._quasi_newton_update(st, dt, c * xMx)
             if not np.all(np.isfinite(dun)):
                 raise NewtonFailure("non-finite Newton update")
+            err = float(np.max(np.abs(dun[:nV])))
             self._apply_update(self._u, dun, sigma)
             self.stats["newton_iterations"] += 1
-            err = float(np.max(np.abs(dun[:nV])))
-            verdict = self._convergence(it, err, last, full)
+            verdict = self._convergence(it, err, last, full, fresh)
             if verdict == "converged":
                 return geo_rot
-            if verdict == "slow":
+            if verdict == "refresh":  # the deformation has moved away from the tangent's
+                fresh = True
+                self._u_tan = rotate_by(self._X + self._u[:nV], -self._proxy_angle(self._u)) \
+                    - self._X
+                self.stats["tangent_refreshes"] += 1
+            elif verdict == "slow":
                 full = True
                 self.stats["full_newton_steps"] += 1
             last = err
@@ -369,11 +371,8 @@ class FullPendulum(SteppedModel, FieldOutputs):
 
     def _full_newton_update(self, c: float) -> np.ndarray:
         """Newton update with the exact tangent at the iterate (assembled and factorized)."""
-        self._c_mass.Set(c)
-        self._a_tangent.AssembleLinearization(self.gf.vec)
-        du = self._a_tangent.mat.Inverse(self.fes.FreeDofs(), inverse="umfpack") * self._tmp
         self.stats["factorizations"] += 1
-        return du.Evaluate().FV().NumPy()
+        return self.exact.solve(c, self.gf.vec, self._tmp)
 
     def _quasi_newton_update(self, st: FEMState, dt: float, inertia: float):
         """Update with the rotated reference tangent ≈ Q_mid A₀ Q_n+1ᵀ: the stress is pushed
@@ -381,20 +380,24 @@ class FullPendulum(SteppedModel, FieldOutputs):
         hinge rows transform the other way round. Returns (update, rotation scale σ): the
         rotated tangent sees the slope c·I/cos(Δθ/2) along the rotation, the true one adds
         the geometric stiffness."""
-        inv = self._reference_inverse(dt)
+        n_fact = self.tangent.factorizations
+        inv, geo_tan = self.tangent.inverse(dt, self._u_tan)
+        self.stats["factorizations"] += self.tangent.factorizations - n_fact
         th_new = unwrap(st.theta, self._proxy_angle(self._u))
         th_mid = 0.5 * (st.theta + th_new)
         rn = self._tmp.FV().NumPy()
         rn[:] = rotate_with_pair(rn, self.nV, -th_mid, -th_new)
         self._tmp2.data = inv * self._tmp
         dun = rotate_with_pair(self._tmp2.FV().NumPy(), self.nV, th_new, th_mid)
-        sigma = inertia / (math.cos(0.5 * (th_new - st.theta)) * (inertia + st.geo_rot))
+        sigma = (inertia + geo_tan) / (math.cos(0.5 * (th_new - st.theta))
+                                       * (inertia + st.geo_rot))
         return dun, sigma
 
-    def _convergence(self, it: int, err: float, last: float, full: bool) -> str:
-        """The verdict after an update of max-norm err [m]: "converged", "slow" (switch to
-        full Newton) or "continue"; raises NewtonFailure when full Newton diverges."""
-        tol = self.opt.tol_u
+    def _convergence(self, it: int, err: float, last: float, full: bool, fresh: bool) -> str:
+        """The verdict after an update of max-norm err [m]: "converged", "refresh" (rebuild
+        the tangent at the iterate), "slow" (a fresh tangent is still slow: full Newton) or
+        "continue"; raises NewtonFailure when full Newton diverges."""
+        tol = self.tol_u
         # stop when the update, or the error left after it (err · contraction rate), is below
         # the tolerance; the latter saves the last, confirming iteration
         if err < tol or (it >= 2 and err * err < 0.1 * tol * last):
@@ -403,8 +406,11 @@ class FullPendulum(SteppedModel, FieldOutputs):
         # rotation that the first picked up from the follower traction's stiffness (absent from
         # the reference tangent) acting on the elastic error at the hinge. Near the tolerance
         # the rate is that of round-off-sized components; the quasi-Newton finishes there.
-        if not full and it >= 3 and err > self.opt.slow_rate * last and err > 100 * tol:
-            return "slow"
+        if not full and it >= 3 and err > 100 * tol:
+            if not fresh and err > self.opt.refresh_rate * last:
+                return "refresh"
+            if fresh and err > self.opt.slow_rate * last:
+                return "slow"
         if full and it >= 3 and err > last:
             raise NewtonFailure(f"Newton diverges (|du| {err:.3e} after {it} iterations)")
         return "continue"
@@ -423,23 +429,16 @@ class FullPendulum(SteppedModel, FieldOutputs):
                 f_t = Mz * self._f_fixed
             work += float(f_t @ (u[:nV] - uo[:nV]))
         theta_new = unwrap(st.theta, self._proxy_angle(u))
-        self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot)
+        du_bar = (rotate_by(self._X + u[:nV], -theta_new)
+                  - rotate_by(self._X + uo[:nV], -st.theta)) / dt
+        self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot,
+                               self._u_tan, du_bar)
 
     # ------------------------------------------------------------------ helpers
     def _apply_update(self, u, du, sigma=1.0):
-        """u ← u − du, with the rigid-rotation part of −du scaled by sigma and applied as an
-        exact rotation.
-
-        A linearized rotation δθ·J x stretches the body by δθ²/2, a spurious strain far larger
-        than the steel's real one that the next iteration would have to undo; rotating exactly
-        removes it, so the iteration only has to resolve the elastic part.
-        """
+        """u ← u − du with the rigid rotation of −du scaled by σ and applied exactly."""
         nV = self.nV
-        xc = self._X + u[:nV]
-        d = -du[:nV]
-        Mx = self._M @ xc
-        dth = float(perp(Mx) @ d) / float(xc @ Mx)
-        u[:nV] = rotate_by(xc, sigma * dth) - self._X + (d - dth * perp(xc))
+        u[:nV] = rotate_exactly(self._X + u[:nV], -du[:nV], self._M, sigma) - self._X
         u[nV:] -= du[nV:]
 
     def _proxy_angle(self, u) -> float:

@@ -1,0 +1,94 @@
+"""The full model's quasi-Newton tangent: c M + ½ K_T(ū) in the co-rotated frame, factorized and reused.
+
+K_T(ū) is the tangent stiffness (material + geometric, i.e. with the stress stiffening of the
+current preload) of the hyperelastic energy h ∫ W(C) dx at a co-rotated displacement ū — the
+body's deformation with its rigid rotation removed. The full model rotates it to the current
+angle (Q A Qᵀ), so one factorization serves while the body turns; it is refreshed (a new ū)
+only when the measured contraction rate of the iteration degrades, i.e. when the deformation
+has changed enough to matter. At ū = 0 it is the small-strain tangent (2/dt²) M + ½ K₀ that a
+stiff body never needs to leave. ū is part of the model state, so a restored state rebuilds the
+same matrix and continues bit for bit.
+"""
+from __future__ import annotations
+
+import numpy as np
+from ngsolve import BilinearForm, GridFunction, Id, InnerProduct, Grad, Parameter, Variation, ds, dx
+
+from .geometry import HINGE
+
+from .corotation import perp
+
+
+class CorotatedTangent:
+    """Factorized c M + ½ K_T(ū) + hinge rows, cached per step size |dt| for one ū at a time."""
+
+    MAX_CACHED = 4  # distinct step sizes kept (a variable-step master must not grow this forever)
+
+    def __init__(self, fes, nV: int, p, material, rules, hinge_form, X: np.ndarray, M):
+        self.fes, self.nV, self.X, self.M = fes, nV, X, M
+        (u, _, _), (w, _, _) = fes.TnT()
+        F = Id(2) + Grad(u)
+        self._energy = 0.5 * p.thickness * material.energy(F.trans * F)
+        self._mass = p.rho_area * InnerProduct(u, w)
+        self._rules = rules
+        self._hinge = hinge_form
+        self._gf = GridFunction(fes)
+        self._out = self._gf.vec.CreateVector()
+        self._cache = {}          # |dt| -> (ū, inverse, geometric rotation stiffness)
+        self.factorizations = 0
+
+    def inverse(self, dt: float, u_tan: np.ndarray):
+        """(A⁻¹, ½ ξᵀK_T ξ) for A = (2/dt²) M + ½ K_T(ū) with the hinge rows, ξ = J(X + ū):
+        the second value is the stiffness the tangent carries along the rigid rotation (the
+        geometric stiffness of the preload at ū) [N m]."""
+        dt = abs(dt)  # the matrix depends on dt² only; backward sub-steps share it
+        hit = self._cache.get(dt)
+        if hit is not None and np.array_equal(hit[0], u_tan):
+            return hit[1], hit[2]
+        c = 2.0 / dt ** 2
+        a = BilinearForm(self.fes, symmetric=True)
+        a += Variation(self._energy * dx(intrules=self._rules))
+        a += c * self._mass * dx
+        a += self._hinge
+        g = self._gf.vec.FV().NumPy()
+        g[:] = 0.0
+        g[: self.nV] = u_tan
+        a.AssembleLinearization(self._gf.vec)
+        inv = a.mat.Inverse(self.fes.FreeDofs(), inverse="sparsecholesky")
+        xi = perp(self.X + u_tan)
+        g[:] = 0.0
+        g[: self.nV] = xi
+        self._out.data = a.mat * self._gf.vec
+        geo = float(xi @ self._out.FV().NumPy()[: self.nV]) - c * float(xi @ (self.M @ xi))
+        if len(self._cache) >= self.MAX_CACHED and dt not in self._cache:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[dt] = (u_tan.copy(), inv, geo, a)
+        self.factorizations += 1
+        return inv, geo
+
+
+class ExactTangent:
+    """The exact, non-symmetric tangent of the energy-momentum residual (full-Newton fallback):
+    h ∫ F_mid S(C_avg) : ∇w dx, the inertia c ρh u·w, the hinge rows and the follower
+    traction, linearized at the iterate and factorized with UMFPACK."""
+
+    def __init__(self, fes, p, material, rules, hinge_form, u_old, compile_cf, t_follow=None):
+        (u, _, _), (w, _, _) = fes.TnT()
+        Fn1, Fn = Id(2) + Grad(u), Id(2) + Grad(u_old)
+        C_avg = 0.5 * (Fn1.trans * Fn1 + Fn.trans * Fn)
+        P = (Id(2) + 0.5 * (Grad(u) + Grad(u_old))) * material.pk2(C_avg)
+        self.fes = fes
+        self._c_mass = Parameter(1.0)  # 2/dt²
+        self._a = BilinearForm(fes)
+        self._a += compile_cf(p.thickness * InnerProduct(P, Grad(w))) * dx(intrules=rules)
+        self._a += self._c_mass * p.rho_area * InnerProduct(u, w) * dx
+        self._a += hinge_form
+        if t_follow is not None:
+            self._a += compile_cf(-InnerProduct(t_follow, w)) * ds(HINGE)
+
+    def solve(self, c: float, iterate, residual) -> np.ndarray:
+        """The Newton update A(iterate)⁻¹ residual for the inertia factor c = 2/dt²."""
+        self._c_mass.Set(c)
+        self._a.AssembleLinearization(iterate)
+        du = self._a.mat.Inverse(self.fes.FreeDofs(), inverse="umfpack") * residual
+        return du.Evaluate().FV().NumPy()
