@@ -66,6 +66,13 @@ LAZY = {
                lambda m: m.energy()["total"]),
     "sigma_vm_max": ("Pa", "largest von Mises stress (NaN for the rigid fidelity)",
                      lambda m: m.max_von_mises()),
+    "tip_deflection": ("m", "the head centre's elastic displacement normal to the body axis, in "
+                       "the body frame; positive when the head leads the rotation (rigid: 0)",
+                       lambda m: m.tip_deflection()),
+    "root_strain": (None, "bending strain of a strain-gauge pair on the rod faces one rod width "
+                    "below the hinge: half the difference of the axial Green-Lagrange strains, "
+                    "positive when the +x face (body frame) is stretched (rigid: 0)",
+                    lambda m: m.root_strain()),
 }
 # mass properties of the FMU's mesh (calculated parameters, fixed once the parameters are):
 # what a model-based controller needs for the rigid model m, I, ℓ of exactly this body
@@ -74,12 +81,19 @@ MASS_PROPERTIES = {
     "inertia": ("kg.m2", "moment of inertia about the pivot (integrated over the mesh)"),
     "l_com": ("m", "distance from the pivot to the centre of mass"),
 }
+# modal data of the same mesh (calculated parameters): a rigid + one-mode controller model,
+# tip deflection d'' + (2 pi f1)^2 d = (2 pi f1)^2 tip_compliance Mz (modes.ModalProperties)
+MODAL_PROPERTIES = {
+    "f1": ("Hz", "first elastic frequency of the pinned body (rigid fidelity: +inf)"),
+    "tip_compliance": ("m/(N.m)", "quasi-static tip deflection of the first mode per unit hinge "
+                       "torque (rigid fidelity: 0)"),
+}
 # unit name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
 UNITS = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
          "N.m": {"kg": 1, "m": 2, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
          "Pa": {"kg": 1, "m": -1, "s": -2}, "s": {"s": 1}, "m": {"m": 1},
          "m/s2": {"m": 1, "s": -2}, "kg/m3": {"kg": 1, "m": -3}, "kg": {"kg": 1},
-         "kg.m2": {"kg": 1, "m": 2}}
+         "kg.m2": {"kg": 1, "m": 2}, "Hz": {"s": -1}, "m/(N.m)": {"kg": -1, "m": -1, "s": 2}}
 
 
 def escape(msg: str) -> str:
@@ -104,7 +118,7 @@ class FEMPendulum(Fmi2Slave):
         self._version = 0        # bumped on every state change; keys the lazy-output cache
         self._cache = {}
         self._units = {"Mz": "N.m", "theta": "rad", "omega": "rad/s"}
-        self._mass_cache = (None, None)  # (geometry/material values, RigidProperties) before init
+        self._body_cache = (None, None)  # (parameter values, model) for reads before init
 
         self.register_variable(Real("Mz", causality=Fmi2Causality.input,
                                     variability=Fmi2Variability.continuous,
@@ -121,17 +135,18 @@ class FEMPendulum(Fmi2Slave):
                                     description="angular velocity (angular momentum / inertia)",
                                     getter=lambda: self._read("omega")))
         for name, (unit, desc, _) in LAZY.items():
-            self._units[name] = unit
+            if unit:
+                self._units[name] = unit
             self.register_variable(Real(name, causality=Fmi2Causality.output,
                                         variability=Fmi2Variability.continuous,
                                         initial=Fmi2Initial.calculated, description=desc,
                                         getter=lambda n=name: self._lazy(n)))
-        for name, (unit, desc) in MASS_PROPERTIES.items():
+        for name, (unit, desc) in {**MASS_PROPERTIES, **MODAL_PROPERTIES}.items():
             self._units[name] = unit
             self.register_variable(Real(name, causality=Fmi2Causality.calculatedParameter,
                                         variability=Fmi2Variability.fixed,
                                         initial=Fmi2Initial.calculated, description=desc,
-                                        getter=lambda n=name: self._mass_property(n)))
+                                        getter=lambda n=name: self._body_property(n)))
         for name, (kind, _, unit, desc) in PARAMETERS.items():
             if unit:
                 self._units[name] = unit
@@ -174,23 +189,28 @@ class FEMPendulum(Fmi2Slave):
             self._cache[key] = value
         return self._cache[key]
 
-    def _mass_property(self, name):
-        """m [kg], I [kg m²] or ℓ [m] of the mesh: the model's once built; before that (a read
-        in initialization mode) integrated over the mesh of the current parameter values."""
-        props = self.model.rigid if self.model is not None else None
-        if props is None:
-            key = tuple(self.par[k] for k in GEOMETRY_MATERIAL)
-            if self._mass_cache[0] != key:
+    def _body_property(self, name):
+        """m [kg], I [kg m²], ℓ [m], f1 [Hz] or the tip compliance [m/(N m)] of the body: the
+        model's once built; before that (a read in initialization mode) of a model of the
+        current parameter values (the modal data of the reduced fidelity's basis)."""
+        model = self.model
+        if model is None:
+            key = tuple(self.par[k] for k in GEOMETRY_MATERIAL) + (self.par["fidelity"],)
+            if self._body_cache[0] != key:
                 try:
-                    from fmu_pendulum.geometry import make_mesh
-                    from fmu_pendulum.rigid import RigidProperties
                     params = PendulumParams(**dict(zip(GEOMETRY_MATERIAL, key))).validate()
-                    self._mass_cache = (key, RigidProperties.from_mesh(make_mesh(params), params))
+                    kind = "rigid" if self.par["fidelity"] == "rigid" else "reduced"
+                    self._body_cache = (key, fidelity.make_model(kind, params))
                 except Exception as e:  # a read must never take the FMU down
                     self._log(f"could not compute {name}: {e}", Fmi2Status.warning)
                     return math.nan
-            props = self._mass_cache[1]
-        return float(getattr(props, name))
+            model = self._body_cache[1]
+        try:
+            props = model.rigid if name in MASS_PROPERTIES else model.modal
+            return float(getattr(props, name))
+        except Exception as e:  # a read must never take the FMU down
+            self._log(f"could not compute {name}: {e}", Fmi2Status.warning)
+            return math.nan
 
     def _changed(self):
         self._version += 1

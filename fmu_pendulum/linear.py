@@ -3,7 +3,8 @@
 On the vector space V of the mesh (dof layout [x-components | y-components]):
 K (small-strain stiffness, thickness included), M (consistent mass ρh), the hinge constraint B
 (mean displacement of the hinge edge, 2 rows), the reference positions X (exact coefficients in
-the isoparametric space), the gravity load and the drive traction per unit torque. Every
+the isoparametric space), the gravity load, the drive traction per unit torque and the head's
+mean position (for the tip deflection). Every
 fidelity builds on `assemble`; the drive traction's weight and normalisation D are defined here
 and nowhere else.
 
@@ -17,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from ngsolve import (BilinearForm, CF, GridFunction, InnerProduct, Integrate, LinearForm, Sym,
-                     Grad, VectorH1, ds, dx, specialcf, x, y)
+from ngsolve import (BilinearForm, CF, GridFunction, IfPos, InnerProduct, Integrate, LinearForm,
+                     Sym, Grad, VectorH1, ds, dx, specialcf, sqrt, x, y)
 
 from .corotation import perp
 from .geometry import HINGE
@@ -50,6 +51,13 @@ class LinearOperators:
     f_grav: np.ndarray     # gravity load for g = p.g along −y [N] (also when gravity is off)
     f_torque: np.ndarray   # fixed-direction drive traction per unit torque, ∫ (w/D) N·δu ds [1/m]
     D: float               # torque normalisation [m²]
+    T_head: np.ndarray     # (2, n) area-mean position of the head: T_head x = (x̄, ȳ) [m]
+
+    def tip_deflection(self, u_body: np.ndarray) -> float:
+        """The head centre's elastic displacement normal to the body axis [m] for a body-frame
+        displacement u_body (n,): the x-component of the head's mean displacement (the body
+        axis is −y; positive = leading the rotation)."""
+        return float(self.T_head[0] @ u_body)
 
     @property
     def s_vec(self) -> np.ndarray:
@@ -89,6 +97,8 @@ def assemble(mesh, p: PendulumParams, energy_thickness: float | None = None) -> 
     f_torque = load(torque_weight(p) * InnerProduct(specialcf.normal(2), w) * ds(HINGE)) / D
     gX = GridFunction(V)
     gX.Set(CF((x, y)))
+    head = IfPos(p.r_head - sqrt(x * x + (y + p.l_center) ** 2), 1.0, 0.0)  # hanging: centre below
+    T_head = np.vstack([load(head * w[0] * dx), load(head * w[1] * dx)]) / Integrate(head, mesh)
     return LinearOperators(V, to_csr(k.mat, (n, n)), to_csr(m.mat, (n, n)), B,
                            gX.vec.FV().NumPy().copy(), load(-p.rho_area * p.g * w[1] * dx),
-                           f_torque, D)
+                           f_torque, D, T_head)

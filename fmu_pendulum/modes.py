@@ -132,3 +132,24 @@ def _m_orthonormalize(M, Q: np.ndarray, S: np.ndarray) -> np.ndarray:
         if nrm > _DEPENDENT:
             out.append(s / nrm)
     return np.column_stack(out) if out else np.zeros((S.shape[0], 0))
+
+
+@dataclass(frozen=True)
+class ModalProperties:
+    """What a rigid + one-mode (two-mass) controller model needs of the elastic body.
+
+    With the mean-axis frame the first mode q obeys q̈ + Ω₁² q = b₁ Mz and moves the tip by
+    c₁ q, so the tip deflection δ obeys δ̈ + Ω₁² δ = Ω₁² κ Mz with κ = c₁ b₁ / Ω₁².
+    """
+    f1: float              # first elastic frequency of the pinned body [Hz] (inf: rigid)
+    tip_compliance: float  # κ: quasi-static tip deflection of mode 1 per hinge torque [m/(N m)]
+
+
+def modal_properties(ops: LinearOperators, basis: ModalBasis | None = None) -> ModalProperties:
+    """f1 and κ from the first normal mode of `basis` (computed here if not given)."""
+    if basis is None or basis.n_normal < 1:
+        basis = compute_basis(ops, 1, [])
+    phi, w2 = basis.Phi[:, 0], float(basis.omega2[0])
+    b1 = float(phi @ ops.f_torque)
+    c1 = ops.tip_deflection(phi)
+    return ModalProperties(f1=float(basis.frequencies[0]), tip_compliance=c1 * b1 / w2)

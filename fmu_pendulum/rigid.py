@@ -178,6 +178,20 @@ class RigidFidelity(SteppedModel):
     def max_von_mises(self) -> float:
         return math.nan
 
+    def tip_deflection(self) -> float:
+        """A rigid body does not deflect: 0 [m]."""
+        return 0.0
+
+    def root_strain(self) -> float:
+        """A rigid body does not strain: 0 [-]."""
+        return 0.0
+
+    @property
+    def modal(self):
+        """No elastic mode: f1 = inf, tip compliance 0."""
+        from .modes import ModalProperties
+        return ModalProperties(f1=math.inf, tip_compliance=0.0)
+
     def get_state(self) -> RigidState:
         t, th, om = self._ode.get_state()
         return RigidState(t, th, om, self._Mz_last, self._work)
