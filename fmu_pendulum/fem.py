@@ -211,6 +211,13 @@ class FullPendulum(SteppedModel, FieldOutputs):
     def _set_time(self, t: float):
         self._state.t = t
 
+    def state_from_fields(self, t, theta, u, v, Mz_last, work) -> FEMState:
+        """The state of a global displacement u and velocity v (n,) at the proxy angle θ, with
+        no Newton history (hinge multipliers 0, reference tangent): a hand-over (auto.py)."""
+        uf, vf = np.zeros(self.fes.ndof), np.zeros(self.fes.ndof)
+        uf[: self.nV], vf[: self.nV] = u, v
+        return FEMState(float(t), uf, vf, float(theta), float(Mz_last), float(work))
+
     # ------------------------------------------------------------------ outputs
     @property
     def ndof(self) -> int:
@@ -243,13 +250,10 @@ class FullPendulum(SteppedModel, FieldOutputs):
 
     def energy(self) -> dict:
         """Kinetic, strain and gravity energy and their total [J], and the drive's work [J]."""
-        st = self._state
-        vV = st.v[: self.nV]
-        kin = 0.5 * float(vV @ (self._M @ vV))
-        strain = self.elastic.energy(st.u[: self.nV])
-        grav = 0.0
-        if self._f_grav is not None:
-            grav = -float(self._f_grav @ (self._X + st.u[: self.nV]))
+        st, nV = self._state, self.nV
+        kin = 0.5 * float(st.v[:nV] @ (self._M @ st.v[:nV]))
+        strain = self.elastic.energy(st.u[:nV])
+        grav = 0.0 if self._f_grav is None else -float(self._f_grav @ (self._X + st.u[:nV]))
         return {"kinetic": kin, "strain": strain, "gravity": grav,
                 "total": kin + strain + grav, "work": st.work}
 
@@ -356,9 +360,8 @@ class FullPendulum(SteppedModel, FieldOutputs):
         rn[:nV] = self.elastic.force(u[:nV])
         xc = self._X + u[:nV]
         Mu = self._M @ u[:nV]
-        # geometric stiffness along the rotation, ½∫h tr(S C) ≈ ½ f_int·x (virial of the
-        # internal force); used from the converged end of the last step, because at an
-        # unconverged iterate the stress of the elastic error swamps it
+        # geometric stiffness along the rotation ½∫h tr(S C) ≈ ½ f_int·x, used from the last
+        # step's converged end (at an unconverged iterate the elastic error's stress swamps it)
         geo_rot = 0.5 * float(rn[:nV] @ xc)
         rn[:nV] += kap * (self.ops.B.T @ u[nV:nV + 2])   # hinge reaction Bᵀλ
         rn[nV:nV + 2] = kap * (self.ops.B @ u[:nV])      # hinge constraint B u
@@ -375,11 +378,9 @@ class FullPendulum(SteppedModel, FieldOutputs):
         return self.exact.solve(c, self.gf.vec, self._tmp)
 
     def _quasi_newton_update(self, st: FEMState, dt: float, inertia: float):
-        """Update with the rotated reference tangent ≈ Q_mid A₀ Q_n+1ᵀ: the stress is pushed
-        forward with F_mid (output side) and the strain is taken at F_n+1 (input side); the
-        hinge rows transform the other way round. Returns (update, rotation scale σ): the
-        rotated tangent sees the slope c·I/cos(Δθ/2) along the rotation, the true one adds
-        the geometric stiffness."""
+        """Update with the rotated tangent Q_mid A Q_n+1ᵀ (stress pushed forward with F_mid,
+        strain at F_n+1, the hinge rows the other way round) and the rotation scale σ: the ratio
+        of the rotated tangent's slope along the rotation to the true one."""
         n_fact = self.tangent.factorizations
         inv, geo_tan = self.tangent.inverse(dt, self._u_tan)
         self.stats["factorizations"] += self.tangent.factorizations - n_fact
@@ -421,13 +422,11 @@ class FullPendulum(SteppedModel, FieldOutputs):
         v_new = np.zeros_like(st.v)
         v_new[:nV] = 2.0 / dt * (u[:nV] - uo[:nV]) - st.v[:nV]
         work = st.work
-        if Mz != 0.0:
-            if self.p.follower:
-                self._a_follow.Apply(self.gf.vec, self._tmp2)
-                f_t = -self._tmp2.FV().NumPy()[:nV]
-            else:
-                f_t = Mz * self._f_fixed
-            work += float(f_t @ (u[:nV] - uo[:nV]))
+        if Mz != 0.0 and self.p.follower:
+            self._a_follow.Apply(self.gf.vec, self._tmp2)
+            work -= float(self._tmp2.FV().NumPy()[:nV] @ (u[:nV] - uo[:nV]))
+        elif Mz != 0.0:
+            work += Mz * float(self._f_fixed @ (u[:nV] - uo[:nV]))
         theta_new = unwrap(st.theta, self._proxy_angle(u))
         du_bar = (rotate_by(self._X + u[:nV], -theta_new)
                   - rotate_by(self._X + uo[:nV], -st.theta)) / dt

@@ -11,6 +11,9 @@ FMU slave relies on (and nothing else):
     t, theta, omega, alpha   [s], [rad] (unwrapped), [rad/s], [rad/s²]
     energy()                 dict with "kinetic", "strain", "gravity", "total", "work" [J]
     max_von_mises()          [Pa]; NaN where the fidelity has no stress (rigid)
+    tip_deflection()         [m] the head's elastic displacement normal to the body axis (rigid: 0)
+    root_strain()            [-] bending strain of a gauge pair at the rod root (rigid: 0)
+    modal                    `modes.ModalProperties` (f1 [Hz], tip_compliance [m/(N m)])
     get_state(), set_state() a copy of everything the integrator needs; restoring it reproduces
                              the continuation bit for bit
     reset()                  back to (θ0, ω0) at t = 0
@@ -20,7 +23,8 @@ FMU slave relies on (and nothing else):
 Fidelities: "full" is `FullPendulum` (nonlinear FEM, `fmu_pendulum.fem`); "reduced" is
 `ReducedPendulum` (floating frame + a few elastic shapes on the same mesh, `fmu_pendulum.reduced`);
 "rigid" is `RigidFidelity` (`fmu_pendulum.rigid`), the rigid ODE with the mass properties of the
-same mesh. All three share `stepping.SteppedModel`. A new fidelity registers a factory with
+same mesh; "auto" (`fmu_pendulum.auto`) runs the cheapest of them that is accurate enough and
+hands over during the run. All three share `stepping.SteppedModel`. A new fidelity registers a factory with
 `@register("name")`.
 
 States travel through the FMI serialization as JSON (`encode_state`/`decode_state`): dataclasses
@@ -38,10 +42,11 @@ import numpy as np
 from .params import PendulumParams
 
 # Chosen from benchmarks/work_precision.py (figures in the README, "Benchmarks"): the cheapest
-# setting with θ error ≤ 1e-4 rad on every scene is the reduced model; for fidelity "full" the
+# setting with θ error ≤ 1e-4 rad on every scene is the reduced model, which "auto" runs where it
+# is valid and hands over to the full model where it is not (auto.py); for fidelity "full" the
 # cheapest such setting on the default mesh is suzuki4 with internal steps of 0.04 s, and when a
 # shorter communication step forces shorter internal steps yoshida4 is the cheaper one ("auto").
-DEFAULT_FIDELITY = "reduced"
+DEFAULT_FIDELITY = "auto"
 DEFAULT_DT_MAX = 0.04        # [s] largest internal step
 DEFAULT_SCHEME = "auto"      # suzuki4 for internal steps > 0.015 s, yoshida4 below (fem.py)
 
@@ -57,31 +62,38 @@ def register(name: str):
 
 
 def make_model(fidelity: str, params: PendulumParams, theta0: float = 0.0,
-               omega0: float = 0.0, options=None):
-    """Build the model of the given fidelity; ValueError for an unknown name or bad values."""
+               omega0: float = 0.0, options=None, **settings):
+    """Build the model of the given fidelity; ValueError for an unknown name or bad values.
+    `settings` are the fidelity's own (auto: theta_tol [rad], Mz_max [N m])."""
     try:
         factory = FIDELITIES[fidelity]
     except KeyError:
         raise ValueError(f"unknown fidelity {fidelity!r}, choose from {sorted(FIDELITIES)}") from None
-    return factory(params, theta0, omega0, options)
+    return factory(params, theta0, omega0, options, **settings)
 
 
 @register("full")
-def _full(params, theta0, omega0, options):
+def _full(params, theta0, omega0, options, **_):
     from .fem import FullPendulum
     return FullPendulum(params, theta0, omega0, options)
 
 
 @register("reduced")
-def _reduced(params, theta0, omega0, options):
+def _reduced(params, theta0, omega0, options, **_):
     from .reduced import ReducedPendulum
     return ReducedPendulum(params, theta0, omega0)
 
 
 @register("rigid")
-def _rigid(params, theta0, omega0, options):
+def _rigid(params, theta0, omega0, options, **_):
     from .rigid import RigidFidelity
     return RigidFidelity(params, theta0, omega0)
+
+
+@register("auto")
+def _auto(params, theta0, omega0, options, theta_tol=1e-4, Mz_max=0.0, **_):
+    from .auto import AutoPendulum
+    return AutoPendulum(params, theta0, omega0, options, theta_tol=theta_tol, Mz_max=Mz_max)
 
 
 # ---------------------------------------------------------------------- state codec

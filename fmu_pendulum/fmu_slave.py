@@ -20,10 +20,12 @@ from pythonfmu import Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from fmu_pendulum import fidelity
+from fmu_pendulum.auto import ACTIVE_CODES
 # every fidelity's modules are imported when the FMU is instantiated, not when a model is built:
 # a host may delete the extracted copy the package came from in between (fmpy.simulate_fmu
 # removes its temporary folder), and a later lazy import from it would fail
 import fmu_pendulum.reduced  # noqa: F401
+import fmu_pendulum.rigid  # noqa: F401
 from fmu_pendulum.errors import StepFailure
 from fmu_pendulum.fem import SCHEMES, SolverOptions
 from fmu_pendulum.params import PendulumParams
@@ -34,8 +36,11 @@ _P = PendulumParams()
 # name: (type, default, unit, description); all fixed parameters, final at exitInitializationMode
 PARAMETERS = {
     "fidelity": (String, fidelity.DEFAULT_FIDELITY, None,
-                 "model fidelity: full (nonlinear FEM) | reduced (floating frame + elastic "
-                 "modes) | rigid (rigid ODE); all on the same mesh"),
+                 "model fidelity: auto (the cheapest of the others accurate to theta_tol, "
+                 "handed over during the run) | full (nonlinear FEM) | reduced (floating frame "
+                 "+ elastic modes) | rigid (rigid ODE); all on the same mesh"),
+    "theta_tol": (Real, 1e-4, "rad", "fidelity auto: accuracy of theta the chosen model must keep"),
+    "Mz_max": (Real, 0.0, "N.m", "fidelity auto: bound of |Mz| over the run (0: unknown)"),
     "scheme": (String, fidelity.DEFAULT_SCHEME, None,
                "time integrator of the full model: auto | em2 | yoshida4 | suzuki4 (auto: yoshida4 "
                "for internal steps up to 0.015 s, suzuki4 above)"),
@@ -129,6 +134,12 @@ class FEMPendulum(Fmi2Slave):
                                     initial=Fmi2Initial.exact,
                                     description="rotation angle (best-fit rigid proxy, unwrapped)",
                                     getter=lambda: self._read("theta")))
+        self.register_variable(Integer("fidelity_active", causality=Fmi2Causality.output,
+                                       variability=Fmi2Variability.discrete,
+                                       initial=Fmi2Initial.calculated,
+                                       description="model computing the last step: 0 rigid, 1 "
+                                       "reduced, 2 full (fidelity auto hands over between them)",
+                                       getter=self._active_code))
         self.register_variable(Real("omega", causality=Fmi2Causality.output,
                                     variability=Fmi2Variability.continuous,
                                     initial=Fmi2Initial.exact,
@@ -174,6 +185,11 @@ class FEMPendulum(Fmi2Slave):
         if self.model is None:
             return self.par[name + "0"]  # theta0/omega0: the exact initial values
         return getattr(self.model, name)
+
+    def _active_code(self) -> int:
+        if self.model is None:
+            return -1
+        return ACTIVE_CODES[getattr(self.model, "active", self.par["fidelity"])]
 
     def _lazy(self, name):
         if self.model is None:
@@ -225,6 +241,7 @@ class FEMPendulum(Fmi2Slave):
             self.model = self._build(self.par)
             self._dt_max = float(self.par["dt_max"])
             self.init_error = None
+            self._log_events()
         except Exception as e:
             self.model = None
             self.init_error = f"{type(e).__name__}: {e}" if not isinstance(e, ValueError) else str(e)
@@ -249,7 +266,8 @@ class FEMPendulum(Fmi2Slave):
                 raise ValueError(f"parameter {name} must be finite, got {par[name]!r}")
         params = PendulumParams(**{k: par[k] for k in GEOMETRY_MATERIAL}).validate()
         return fidelity.make_model(par["fidelity"], params, float(par["theta0"]),
-                                   float(par["omega0"]), SolverOptions(scheme=par["scheme"]))
+                                   float(par["omega0"]), SolverOptions(scheme=par["scheme"]),
+                                   theta_tol=float(par["theta_tol"]), Mz_max=float(par["Mz_max"]))
 
     def do_step(self, current_time, step_size):
         if self.model is None:
@@ -279,8 +297,17 @@ class FEMPendulum(Fmi2Slave):
                       "state restored to the start of the step", Fmi2Status.discard)
             return False
         self.time = current_time + step_size
+        self._log_events()
         self._changed()
         return True
+
+    def _log_events(self):
+        """Hand-overs of fidelity auto (auto.py), logged at Info level as they happen."""
+        events = getattr(self.model, "events", None)
+        while events:
+            t, old, new, why = events.pop(0)
+            self._log(f"fidelity auto: {old + ' -> ' if old else ''}{new} at t = {t:.6g} s: {why}",
+                      Fmi2Status.ok)
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):

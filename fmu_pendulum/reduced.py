@@ -260,6 +260,36 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         """Global displacement R(θ)(X + Φq) − X as coefficients on the vector space (n,) [m]."""
         return rotate_by(self.ops.X + self.elastic_displacement(), self.theta) - self.ops.X
 
+    # ------------------------------------------------------------------ hand-over (auto.py)
+    @property
+    def spin_limit(self) -> float:
+        """Largest spin rate |ω| [rad/s] this model accepts (module constant × Ω₁)."""
+        return _MAX_SPIN_FRACTION * float(self._Om[0])
+
+    def global_fields(self) -> tuple[np.ndarray, np.ndarray]:
+        """(u, v): global displacement R(θ)(X + Φq) − X [m] and velocity
+        R(θ)(Φq̇) + θ̇ J R(θ)(X + Φq) [m/s] as coefficient vectors (n,)."""
+        m = self.m
+        q, qd = self._y[:m], self._y[m:2 * m]
+        Y = self.ops.X + self.modes.Phi @ q
+        rate = self._frame_rate(self._s.L, q, qd)
+        v = rotate_by(self.modes.Phi @ qd + rate * perp(Y), self.theta)
+        return rotate_by(Y, self.theta) - self.ops.X, v
+
+    def state_from_fields(self, t: float, theta: float, u: np.ndarray, v: np.ndarray,
+                          L: float, Mz_last: float, work: float) -> ReducedState:
+        """The reduced state closest to a global field (u, v) at the frame angle θ (the best-fit
+        proxy): the co-rotated deformation and its rate projected M-orthogonally on the basis,
+        the angular momentum L kept exactly. Returns it with the residual of the projection."""
+        X, M, Phi = self.ops.X, self.ops.M, self.modes.Phi
+        ub = rotate_by(X + u, -theta) - X
+        vb = rotate_by(v, -theta)
+        s = M @ perp(X)                              # mean-axis row: sᵀ u_e = 0
+        rate = float(s @ vb) / float(s @ perp(X + ub))
+        q = Phi.T @ (M @ ub)
+        qd = Phi.T @ (M @ (vb - rate * perp(X + ub)))
+        return ReducedState(t, theta, L, q, qd, Mz_last, work)
+
     # ------------------------------------------------------------------ stepping
     def _step(self, Mz: float, dt: float):
         """One Strang step of dt [s] with the torque Mz [N m] held (module docstring)."""

@@ -1,0 +1,198 @@
+"""Fidelity "auto": the cheapest model accurate enough for the scene, handed over during the run.
+
+Cost per simulated second, measured (benchmarks/results/fmu_cost.csv, reduced_cost.csv): the
+reduced model is the cheapest model with gravity on (it is cheaper than the rigid ODE's DOP853
+step and reproduces the full FEM's θ to far below 1e-4 rad wherever it is valid), the full FEM
+is 10²–10³ times dearer. So:
+
+* at initialization: rigid if gravity is off, a torque bound `Mz_max` is given and the body's
+  elastic rotation at that torque (first mode's quasi-static tip deflection over the arm) is
+  below theta_tol/10 (the rigid ODE is then accurate and, without gravity, a closed form);
+  otherwise reduced if its model accepts the body (the static-deflection check at its build),
+  else full;
+* during the run, reduced → full before a step whose peak spin rate (ω and the rigid α over the
+  step) would pass HANDOVER × the reduced model's spin limit, or when a reduced step fails; the
+  displacement field is mapped exactly (rotation + modal shapes, `ReducedPendulum.global_fields`);
+* full → reduced once the peak spin rate has stayed below HAND_BACK × the limit for CALM_TIME,
+  the field projected on the modal basis (`ReducedPendulum.state_from_fields`).
+
+Every hand-over is recorded in `events` as (time [s], from, to, reason) — the FMU logs them at
+Info level. The state is (active model, its state, the time since when the motion is calm), so
+get/set/serialize state replay bit for bit across hand-overs.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .errors import StepFailure
+from .params import PendulumParams
+from .stepping import check_initial, check_inputs, check_positive
+
+HANDOVER = 0.8      # reduced → full above this fraction of the reduced model's spin limit
+HAND_BACK = 0.5     # full → reduced below this fraction ...
+CALM_TIME = 0.2     # ... held for this long [s]
+ACTIVE_CODES = {"rigid": 0, "reduced": 1, "full": 2}
+_DELEGATED = frozenset(("t", "theta", "omega", "alpha", "energy", "angular_momentum",
+                        "max_von_mises", "tip_deflection", "root_strain"))
+
+
+@dataclass
+class AutoState:
+    active: str           # "rigid" | "reduced" | "full"
+    sub: object           # the active model's state
+    calm_since: float     # time since when the full model's motion allows handing back [s]
+
+
+class AutoPendulum:
+    """The fidelity protocol (fidelity.py) over rigid, reduced and full models of one body."""
+
+    def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0,
+                 options=None, theta_tol: float = 1e-4, Mz_max: float = 0.0):
+        from .reduced import ReducedPendulum
+        self.p = params.validate()
+        self.theta0, self.omega0 = check_initial(theta0, omega0)
+        self.theta_tol = check_positive("theta_tol", theta_tol)
+        self.Mz_max = float(Mz_max)
+        if not (math.isfinite(self.Mz_max) and self.Mz_max >= 0):
+            raise ValueError(f"Mz_max must be finite and >= 0 (0: no bound), got {Mz_max!r}")
+        self.options = options
+        self.models = {}
+        self.events: list[tuple[float, str, str, str]] = []
+        try:
+            self.models["reduced"] = ReducedPendulum(self.p, self.theta0, self.omega0)
+            self.initial, why = "reduced", "the reduced model accepts the body"
+        except ValueError as e:
+            self.initial, why = "full", f"the reduced model refuses the body ({e})"
+        if self.initial == "reduced" and self._rigid_suffices():
+            self.initial, why = "rigid", (f"gravity off and the elastic rotation at Mz_max = "
+                                          f"{self.Mz_max:g} N m is below theta_tol/10")
+        self.events.append((0.0, "", self.initial, why))
+        self.reset()
+
+    # ------------------------------------------------------------------ models
+    def _model(self, name: str):
+        if name not in self.models:
+            from .fidelity import make_model
+            self.models[name] = make_model(name, self.p, self.theta0, self.omega0, self.options)
+        return self.models[name]
+
+    def _rigid_suffices(self) -> bool:
+        if self.p.gravity or self.Mz_max <= 0:
+            return False
+        kappa = abs(self.models["reduced"].modal.tip_compliance)
+        return kappa * self.Mz_max / self.p.l_center < 0.1 * self.theta_tol
+
+    @property
+    def active(self) -> str:
+        """Name of the model that computes the current step."""
+        return self._active
+
+    @property
+    def model(self):
+        """The model that computes the current step."""
+        return self._model(self._active)
+
+    # ------------------------------------------------------------------ state
+    def reset(self):
+        self._model(self.initial).reset()
+        self._active, self._calm_since = self.initial, math.inf
+
+    def get_state(self) -> AutoState:
+        return AutoState(self._active, self.model.get_state(), self._calm_since)
+
+    def set_state(self, state: AutoState):
+        if state.active not in ACTIVE_CODES:
+            raise ValueError(f"unknown active model {state.active!r}")
+        self._model(state.active).set_state(state.sub)
+        self._active, self._calm_since = state.active, float(state.calm_since)
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def rigid(self):
+        return self.model.rigid
+
+    @property
+    def modal(self):
+        """The body's modal data (of the reduced model's basis when there is one)."""
+        return self.models["reduced"].modal if "reduced" in self.models else self.model.modal
+
+    @property
+    def stats(self) -> dict:
+        return {name: dict(m.stats) for name, m in self.models.items() if hasattr(m, "stats")}
+
+    def __getattr__(self, name):
+        # the outputs t, theta, omega, alpha and the output methods are the active model's
+        if name in _DELEGATED:
+            return getattr(self.model, name)
+        raise AttributeError(name)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, Mz: float, dt: float):
+        self.advance(Mz, dt, dt)
+
+    def advance(self, Mz: float, H: float, dt_max: float):
+        """Advance by H [s] with the model the motion needs (module docstring); atomic."""
+        Mz, H = check_inputs(Mz, H)
+        check_positive("dt_max", dt_max)
+        start, n_events = self.get_state(), len(self.events)
+        try:
+            self._advance(Mz, H, dt_max)
+        except BaseException:
+            self.set_state(start)
+            del self.events[n_events:]
+            raise
+
+    def _advance(self, Mz, H, dt_max):
+        if self._active == "reduced":
+            red = self.models["reduced"]
+            rate = self._peak_rate(Mz, H)
+            if rate > HANDOVER * red.spin_limit:
+                self._to_full(f"peak spin rate {rate:.4g} rad/s over the step passes "
+                              f"{HANDOVER:g} of the reduced model's limit {red.spin_limit:.4g}")
+            else:
+                try:
+                    red.advance(Mz, H, dt_max)
+                except StepFailure as e:
+                    self._to_full(f"reduced step failed ({e.kind}: {e})")
+        if self._active == "full":
+            self.models["full"].advance(Mz, H, dt_max)
+            self._maybe_hand_back(Mz, H)
+        elif self._active == "rigid":
+            self.models["rigid"].advance(Mz, H, dt_max)
+
+    def _peak_rate(self, Mz: float, H: float) -> float:
+        m = self.model
+        om = m.omega
+        return max(abs(om), abs(om + float(m.rigid.alpha(m.theta, Mz)) * H))
+
+    def _to_full(self, reason: str):
+        red, full = self.models["reduced"], self._model("full")
+        rs = red.get_state()
+        u, v = red.global_fields()
+        fs = full.state_from_fields(rs.t, rs.theta, u, v, rs.Mz_last, rs.work)
+        full.set_state(fs)
+        self.events.append((rs.t, "reduced", "full", reason))
+        self._active, self._calm_since = "full", math.inf
+
+    def _maybe_hand_back(self, Mz: float, H: float):
+        red = self.models.get("reduced")
+        if red is None:
+            return
+        full = self.models["full"]
+        if self._peak_rate(Mz, H) >= HAND_BACK * red.spin_limit:
+            self._calm_since = math.inf
+            return
+        self._calm_since = min(self._calm_since, full.t)
+        if full.t - self._calm_since < CALM_TIME:
+            return
+        fs = full.get_state()
+        u = fs.u[: full.nV]
+        v = fs.v[: full.nV]
+        rs = red.state_from_fields(fs.t, fs.theta, u, v, full.angular_momentum(),
+                                   fs.Mz_last, fs.work)
+        red.set_state(rs)
+        self.events.append((fs.t, "full", "reduced",
+                            f"spin rate below {HAND_BACK:g} of the reduced model's limit "
+                            f"for {CALM_TIME:g} s"))
+        self._active, self._calm_since = "reduced", math.inf
