@@ -13,8 +13,9 @@ is 10²–10³ times dearer. So:
 * during the run, reduced → full before a step whose peak spin rate (ω and the rigid α over the
   step) would pass HANDOVER × the reduced model's spin limit, or when a reduced step fails; the
   displacement field is mapped exactly (rotation + modal shapes, `ReducedPendulum.global_fields`);
-* full → reduced once the peak spin rate has stayed below HAND_BACK × the limit for CALM_TIME,
-  the field projected on the modal basis (`ReducedPendulum.state_from_fields`).
+* full → reduced once the peak spin rate has stayed below HAND_BACK × the limit for CALM_TIME
+  and the field projected on the modal basis (`ReducedPendulum.state_from_fields`) keeps the
+  elastic energy to HAND_BACK_ENERGY (a body still ringing outside the basis stays full).
 
 Every hand-over is recorded in `events` as (time [s], from, to, reason) — the FMU logs them at
 Info level. The state is (active model, its state, the time since when the motion is calm), so
@@ -32,6 +33,8 @@ from .stepping import check_initial, check_inputs, check_positive
 HANDOVER = 0.8      # reduced → full above this fraction of the reduced model's spin limit
 HAND_BACK = 0.5     # full → reduced below this fraction ...
 CALM_TIME = 0.2     # ... held for this long [s]
+HAND_BACK_ENERGY = 0.05  # ... if the projected state's energy is off by less than this share
+                         # of the elastic energy
 ACTIVE_CODES = {"rigid": 0, "reduced": 1, "full": 2}
 _DELEGATED = frozenset(("t", "theta", "omega", "alpha", "energy", "angular_momentum",
                         "max_von_mises", "tip_deflection", "root_strain"))
@@ -187,12 +190,18 @@ class AutoPendulum:
         if full.t - self._calm_since < CALM_TIME:
             return
         fs = full.get_state()
-        u = fs.u[: full.nV]
-        v = fs.v[: full.nV]
-        rs = red.state_from_fields(fs.t, fs.theta, u, v, full.angular_momentum(),
-                                   fs.Mz_last, fs.work)
+        rs = red.state_from_fields(fs.t, fs.theta, fs.u[: full.nV], fs.v[: full.nV],
+                                   full.angular_momentum(), fs.Mz_last, fs.work)
         red.set_state(rs)
+        # the projection must carry the elastic motion: its energy error against the full
+        # field's elastic energy (strain + kinetic beyond the rigid rotation's ½ ω L)
+        e_full, e_red = full.energy(), red.energy()
+        elastic = e_full["strain"] + e_full["kinetic"] - 0.5 * full.omega * full.angular_momentum()
+        mismatch = abs(e_red["total"] - e_full["total"])
+        if mismatch > HAND_BACK_ENERGY * max(elastic, 1e-12):
+            return
         self.events.append((fs.t, "full", "reduced",
                             f"spin rate below {HAND_BACK:g} of the reduced model's limit "
-                            f"for {CALM_TIME:g} s"))
+                            f"for {CALM_TIME:g} s and the modal basis carries the elastic "
+                            f"motion (energy error {mismatch / max(elastic, 1e-12):.2g})"))
         self._active, self._calm_since = "reduced", math.inf

@@ -1,0 +1,108 @@
+"""Fidelity auto in process: the initial choice, hand-overs both ways, replay across them.
+
+Body: E = 1e7 Pa (first mode ≈ 6.5 Hz, so the reduced model's spin limit is ≈ 8 rad/s), gravity
+off, coarse mesh maxh 0.06. The run is spun up by 0.5 N m for 0.8 s (past the limit: auto hands
+over to the full model), braked by −0.5 N m for 0.8 s and then left (calm: auto hands back).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from fmu_pendulum import PendulumParams
+from fmu_pendulum.auto import HAND_BACK, AutoPendulum
+from fmu_pendulum.fidelity import decode_state, encode_state, make_model
+
+P = PendulumParams(E=1e7, maxh=0.06, gravity=False)
+H = 0.01
+
+
+N = 200
+
+
+def torque(m, t):
+    """+0.5 N m for 0.8 s, −0.5 N m for 0.8 s, then nothing."""
+    return 0.5 if t < 0.8 - 1e-9 else -0.5 if t < 1.6 - 1e-9 else 0.0
+
+
+def run(m, n, record=None):
+    out = []
+    for k in range(n):
+        if record is not None and k in record:
+            record[k] = encode_state(m.get_state())
+        m.advance(torque(m, k * H), H, 0.04)
+        out.append((m.theta, m.omega, getattr(m, "active", "full")))
+    return out
+
+
+@pytest.fixture(scope="module")
+def runs():
+    auto = AutoPendulum(P)
+    record = {50: None, 190: None}
+    traj = run(auto, N, record)
+    full = make_model("full", P)
+    ref = run(full, N)
+    return auto, traj, ref, record
+
+
+def test_hands_over_to_full_above_the_spin_limit_and_back_when_calm(runs):
+    auto, traj, _, _ = runs
+    kinds = [(old, new) for _, old, new, _ in auto.events]
+    assert kinds[0] == ("", "reduced")
+    assert ("reduced", "full") in kinds and ("full", "reduced") in kinds
+    t_up = next(t for t, old, new, _ in auto.events if new == "full")
+    t_back = next(t for t, old, new, _ in auto.events if new == "reduced" and old == "full")
+    assert 0.5 < t_up < 0.65                      # 0.8 × 8.2 rad/s reached at ≈ 0.58 s
+    # back only after the rate stayed below HAND_BACK × limit for CALM_TIME
+    assert 1.5 < t_back < 1.95
+    assert traj[-1][2] == "reduced"
+    assert abs(traj[-1][1]) < HAND_BACK * auto.models["reduced"].spin_limit
+
+
+def test_auto_follows_the_full_model(runs):
+    _, traj, ref, _ = runs
+    th = np.array([r[0] for r in traj])
+    th_ref = np.array([r[0] for r in ref])
+    # measured 1.28e-2 rad: the reduced model's own error on this very soft, torque-driven body
+    # before the hand-over (7e-3 rad at 0.4 s: the hinge traction strains the rod root by ≈ 3 %,
+    # beyond the linear floating frame), carried on by the full model after it
+    assert np.max(np.abs(th - th_ref)) <= 1.5e-2
+
+
+@pytest.mark.parametrize("k", [50, 190])
+def test_state_replays_bit_for_bit_across_hand_overs(runs, k):
+    """From a serialized state just before the first hand-over (k = 50: the continuation
+    crosses both hand-overs) and after the hand-back (190), in a NEW instance: the continuation
+    is identical to the bit."""
+    _, traj, _, record = runs
+    fresh = AutoPendulum(P)
+    fresh.set_state(decode_state(record[k]))
+    cont = []
+    for j in range(k, N):
+        fresh.advance(torque(fresh, j * H), H, 0.04)
+        cont.append((fresh.theta, fresh.omega, fresh.active))
+    assert cont == traj[k:]
+
+
+def test_a_failed_step_keeps_state_and_events():
+    auto = AutoPendulum(P)
+    before, n = encode_state(auto.get_state()), len(auto.events)
+    with pytest.raises(Exception):
+        auto.advance(1e300, H, 0.04)
+    assert encode_state(auto.get_state()) == before and len(auto.events) == n
+
+
+def test_rigid_is_chosen_without_gravity_under_a_small_torque_bound():
+    stiff = PendulumParams(maxh=0.06, gravity=False)
+    assert AutoPendulum(stiff, Mz_max=1.0).active == "rigid"
+    assert AutoPendulum(stiff).active == "reduced"                     # no bound given
+    assert AutoPendulum(stiff.with_(gravity=True), Mz_max=1.0).active == "reduced"
+    assert AutoPendulum(P, Mz_max=1e3).active == "reduced"             # soft: elastic rotation
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(ValueError, match="theta_tol"):
+        AutoPendulum(P, theta_tol=0.0)
+    with pytest.raises(ValueError, match="Mz_max"):
+        AutoPendulum(P, Mz_max=-1.0)
+    assert math.isfinite(AutoPendulum(P).modal.f1)
