@@ -1,200 +1,59 @@
-"""Test helpers for the FMU: build it once per session, drive it in a fresh Python process.
+"""Test helpers for the FMU (pytest side): build it, drive it in a fresh Python process.
 
-Two halves in one module:
-
-* pytest side: `built_fmu()` runs `python build_fmu.py --dest <tmp>` once per test session (in a
-  subprocess, exactly as a user would) and `run_fmu(body)` runs a script in a FRESH interpreter
-  whose only view of the model is the built .fmu through fmpy, returning the script's `result`
-  dict. A fresh process is required: loading the FMU in the process that imported fmu_pendulum
-  would run the repository's modules instead of the packaged copy and hide missing files.
-* driver side (imported inside that subprocess; imports nothing of fmu_pendulum): `Instance`, a
-  small fmpy `FMU2Slave` wrapper that captures the FMI log through fmpy's printf proxy (as a C
-  host would see it) and returns statuses instead of raising.
+* `build_fmu(dest)` runs `python build_fmu.py --dest <dest>` in a subprocess, exactly as a user
+  would; `tests/conftest.py` turns it into the session fixture `fmu_path`.
+* `run_driver(fmu, "module.function", **kwargs)` calls a driver function of `tests/drivers/`
+  in a FRESH interpreter whose only view of the model is the built .fmu through fmpy, and
+  returns the function's JSON-able dict. A fresh process is required: loading the FMU in the
+  process that imported fmu_pendulum would run the repository's modules instead of the packaged
+  copy and hide missing files. The driver side (`drivers/fmu_instance.py`: `Instance`,
+  `extracted`) imports nothing of fmu_pendulum.
 """
 from __future__ import annotations
 
-import atexit
-import functools
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
-import textwrap
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parent
 REPO = TESTS.parent
-MARK = "@@RESULT@@"
+DRIVERS = TESTS / "drivers"
+MARK = "@@RESULT@@"  # the line prefix drivers/_runner.py prints the result after
 # every model fidelity the FMU offers; the FMU behaviours must hold for each (issue 6)
 FIDELITIES = ("full", "reduced", "rigid")
 
 
-# ---------------------------------------------------------------------- pytest side
-@functools.lru_cache(maxsize=None)
-def built_fmu() -> str:
-    """Path of FEMPendulum.fmu built by build_fmu.py into a temporary folder (once)."""
-    dest = tempfile.mkdtemp(prefix="fmu_build_")
-    atexit.register(shutil.rmtree, dest, ignore_errors=True)
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--dest", dest],
+def build_fmu(dest: str | os.PathLike) -> str:
+    """Build FEMPendulum.fmu with build_fmu.py into `dest`; return its path."""
+    proc = subprocess.run([sys.executable, str(REPO / "build_fmu.py"), "--dest", str(dest)],
                           capture_output=True, text=True, timeout=300)
     if proc.returncode != 0:
         raise RuntimeError(f"build_fmu.py failed:\n{proc.stdout}\n{proc.stderr}")
     return proc.stdout.strip().splitlines()[-1]
 
 
-def run_fmu(body: str, timeout: float = 120, fmu: str | None = None, prelude: str = "") -> dict:
-    """Run `body` (Python source that assigns a JSON-able dict to `result`) in a fresh process.
+def run_driver(fmu: str, driver: str, *, timeout: float = 120, **kwargs) -> dict:
+    """Run tests/drivers/<module>.py's <function>(fmu, **kwargs) in a fresh process.
 
-    The body sees FMU (path of the built .fmu), Instance, FMICallException, extracted and the
-    fmpy module.
-    `prelude` (e.g. shared function definitions) is dedented separately and runs first.
-    Runs with cwd in an empty temp folder so the repository is not importable by accident.
+    `driver` is "module.function"; kwargs must be JSON-able, and so must the returned dict (NaN
+    passes as in json). The process runs drivers/_runner.py with cwd and TMPDIR in an empty temp
+    folder (so neither the repository nor a stray file is importable by accident, and fmpy's
+    extraction folder is removed with it) and without PYTHONPATH; its sys.path gets only the
+    drivers' folder (as the script's folder). It leaves through os._exit after printing the result
+    (see _runner.py). Raises AssertionError with the driver's output if it fails.
     """
-    fmu = fmu or built_fmu()
     with tempfile.TemporaryDirectory(prefix="fmu_run_") as tmp:
-        script = Path(tmp) / "drive.py"
-        script.write_text(
-            "import json, math, sys\n"
-            f"sys.path.insert(0, {str(TESTS)!r})\n"
-            "from fmu_helpers import Instance, FMICallException, extracted\n"
-            "import fmpy\n"
-            f"FMU = {fmu!r}\n"
-            "result = {}\n"
-            + textwrap.dedent(prelude) + "\n"
-            + textwrap.dedent(body)
-            + f"\nprint({MARK!r} + json.dumps(result))\n"
-            # skip interpreter teardown: pythonfmu 0.7.0 can abort there after all FMU work is
-            # done (docs: known problems); what is tested has been printed by then
-            "sys.stdout.flush(); sys.stderr.flush(); import os; os._exit(0)\n")
+        args = Path(tmp) / "args.json"
+        args.write_text(json.dumps({"fmu": str(fmu), "driver": driver, "kwargs": kwargs}))
         env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-        proc = subprocess.run([sys.executable, str(script)], cwd=tmp, env=env,
-                              capture_output=True, text=True, timeout=timeout)
+        env["TMPDIR"] = tmp
+        proc = subprocess.run([sys.executable, str(DRIVERS / "_runner.py"), str(args)], cwd=tmp,
+                              env=env, capture_output=True, text=True, timeout=timeout)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith(MARK)]
     if proc.returncode != 0 or not lines:
-        raise AssertionError(f"FMU driver failed (rc {proc.returncode}):\n"
+        raise AssertionError(f"FMU driver {driver} failed (rc {proc.returncode}):\n"
                              f"{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")
     return json.loads(lines[-1][len(MARK):])
-
-
-# ---------------------------------------------------------------------- driver side
-from fmpy.fmi1 import FMICallException  # noqa: E402
-
-
-@functools.lru_cache(maxsize=None)
-def _unpacked(fmu: str):
-    from fmpy import extract, read_model_description
-    md = read_model_description(fmu)
-    d = extract(fmu)
-    atexit.register(shutil.rmtree, d, ignore_errors=True)
-    return md, d
-
-
-def extracted(fmu: str) -> str:
-    """The one folder this process extracts the .fmu to; pass it (not the .fmu) to fmpy calls
-    that would extract their own copy, e.g. `fmpy.simulate_fmu(extracted(FMU), ...)`.
-
-    Loading the export library of two different extracted copies in one process crashes the
-    interpreter at exit intermittently ("corrupted double-linked list", SIGABRT; measured 5 of 8
-    runs of two load/step/free cycles from two folders, 0 of 8 from one folder), so every
-    instance in a driver process shares this copy.
-    """
-    return str(_unpacked(fmu)[1])
-
-
-class Instance:
-    """One FMU instance in this process; `log` collects (status, message) from the FMI logger."""
-
-    def __init__(self, fmu: str, name: str = "pendulum"):
-        from ctypes import byref
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
-                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE)
-        from fmpy.logging import addLoggerProxy
-
-        self.md, unzipdir = _unpacked(fmu)
-        self.vars = {v.name: v for v in self.md.modelVariables}
-        self.log: list[tuple[int, str]] = []
-
-        def logger(component, instance, status, category, message):
-            self.log.append((int(status), message.decode("utf-8", "replace")))
-
-        self._cb = fmi2CallbackFunctions()
-        self._cb_logger = fmi2CallbackLoggerTYPE(logger)  # keep alive: C holds the pointer
-        self._cb.logger = self._cb_logger
-        self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self._cb))  # printf-format the message like a C host does
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipdir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=name)
-        self.fmu.instantiate(callbacks=self._cb, loggingOn=True)
-        self.t = 0.0
-
-    # -- parameters and variables
-    def set(self, **values):
-        for name, value in values.items():
-            v = self.vars[name]
-            vr = [v.valueReference]
-            if v.type == "Real":
-                self.fmu.setReal(vr, [float(value)])
-            elif v.type == "Integer":
-                self.fmu.setInteger(vr, [int(value)])
-            elif v.type == "Boolean":
-                self.fmu.setBoolean(vr, [bool(value)])
-            else:
-                self.fmu.setString(vr, [str(value)])
-
-    def get(self, *names):
-        out = []
-        for name in names:
-            v = self.vars[name]
-            vr = [v.valueReference]
-            getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger,
-                      "Boolean": self.fmu.getBoolean, "String": self.fmu.getString}[v.type]
-            val = getter(vr)[0]
-            out.append(val.decode() if isinstance(val, bytes) else val)
-        return out[0] if len(out) == 1 else out
-
-    def status(self, fn, *args):
-        """Call fn; return (FMI status, value): fmpy raises for status > Warning."""
-        try:
-            return 0, fn(*args)
-        except FMICallException as e:
-            return int(e.status), None
-
-    # -- lifecycle
-    def init(self, start_time: float = 0.0, **params):
-        """setupExperiment, parameters, enter/exit initialization; returns the exit status."""
-        self.fmu.setupExperiment(startTime=start_time)
-        self.t = start_time
-        self.fmu.enterInitializationMode()
-        self.set(**params)
-        return self.status(self.fmu.exitInitializationMode)[0]
-
-    def step(self, h: float, Mz: float | None = None, t: float | None = None) -> int:
-        """doStep from the instance's time (or t); advances the time only on success."""
-        if Mz is not None:
-            self.set(Mz=Mz)
-        t = self.t if t is None else t
-        st = self.status(self.fmu.doStep, t, h)[0]
-        if st == 0:
-            self.t = t + h
-        return st
-
-    def run(self, Mz: float, h: float, n: int):
-        """n steps of h at constant Mz; [θ, ω] after each."""
-        out = []
-        for _ in range(n):
-            assert self.step(h, Mz) == 0, self.log[-3:]
-            out.append(self.get("theta", "omega"))
-        return out
-
-    def errors(self):
-        return [m for s, m in self.log if s >= 2]
-
-    def free(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()

@@ -37,13 +37,11 @@ def props_from_csv(path, name):
 
 
 @pytest.fixture(scope="module")
-def tiny_fem_run(tmp_path_factory):
+def tiny_fem_run(fmu_path, tmp_path_factory):
     """Both controllers, full FEM at maxh = 0.06 (the mesh does not set the FEM-vs-rigid deviation,
     see test_master), 0.8 s: long enough for the saturated swing-up of both controllers."""
-    from fmu_helpers import built_fmu
-
     out = tmp_path_factory.mktemp("cli_fem")
-    proc = cli("--fmu", built_fmu(), "--maxh", "0.06", "--duration", "0.8", "--out", str(out),
+    proc = cli("--fmu", fmu_path, "--maxh", "0.06", "--duration", "0.8", "--out", str(out),
                "--no-progress", cwd=out)
     return proc, out
 
@@ -77,10 +75,8 @@ def test_tiny_fem_run_torque_replay_matches_fem_theta(tiny_fem_run):
         assert np.abs(d[f"{c}_fem_theta"] - d[f"{c}_rigid_theta"]).max() < 1e-3
 
 
-def test_rigid_fidelity_lqr_reaches_setpoint(tmp_path):
-    from fmu_helpers import built_fmu
-
-    proc = cli("--fmu", built_fmu(), "--fidelity", "rigid", "--controller", "lqr",
+def test_rigid_fidelity_lqr_reaches_setpoint(fmu_path, tmp_path):
+    proc = cli("--fmu", fmu_path, "--fidelity", "rigid", "--controller", "lqr",
                "--duration", "3", "--setpoint", "1.2", "--out", str(tmp_path), "--no-plot",
                "--no-progress", cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -91,11 +87,9 @@ def test_rigid_fidelity_lqr_reaches_setpoint(tmp_path):
     assert np.abs(d["lqr_fem_theta"] - d["lqr_rigid_theta"]).max() < 1e-9
 
 
-def test_bad_parameter_is_a_clear_error(tmp_path):
-    from fmu_helpers import built_fmu
-
-    proc = cli("--fmu", built_fmu(), "--param", "maxh=-1", "--out", str(tmp_path), cwd=tmp_path)
+def test_bad_parameter_is_a_clear_error(fmu_path, tmp_path):
+    proc = cli("--fmu", fmu_path, "--param", "maxh=-1", "--out", str(tmp_path), cwd=tmp_path)
     assert proc.returncode == 2
     assert "maxh must be > 0" in proc.stderr and "Traceback" not in proc.stderr
-    proc = cli("--fmu", built_fmu(), "--param", "no_such=1", "--out", str(tmp_path), cwd=tmp_path)
+    proc = cli("--fmu", fmu_path, "--param", "no_such=1", "--out", str(tmp_path), cwd=tmp_path)
     assert proc.returncode == 2 and "no parameter 'no_such'" in proc.stderr

@@ -3,41 +3,16 @@
 Status codes: 0 OK, 2 Discard, 3 Error, 4 Fatal. Messages are read as a C host prints them
 (through fmpy's printf logger proxy), which is why '%' must arrive escaped.
 """
-import json
 import math
 
 import pytest
 
-from fmu_helpers import FIDELITIES, run_fmu
+from fmu_helpers import FIDELITIES, run_driver
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_bad_steps_are_discarded_logged_and_lose_nothing(fidelity):
-    res = run_fmu(f"""
-        F = {fidelity!r}
-        ref = Instance(FMU, "ref"); assert ref.init(maxh=0.06, fidelity=F) == 0
-        ref_traj = ref.run(0.2, 0.01, 3); ref.free()
-
-        fmu = Instance(FMU); assert fmu.init(maxh=0.06, fidelity=F) == 0
-        good = fmu.run(0.2, 0.01, 2)
-        before = fmu.get("theta", "omega", "energy")
-        cases = {{"Mz nan": dict(h=0.01, Mz=math.nan), "Mz inf": dict(h=0.01, Mz=-math.inf),
-                 "h zero": dict(h=0.0, Mz=0.2), "h negative": dict(h=-0.01, Mz=0.2),
-                 "h nan": dict(h=math.nan, Mz=0.2), "h inf": dict(h=math.inf, Mz=0.2),
-                 "t ahead": dict(h=0.01, Mz=0.2, t=fmu.t + 0.005),
-                 "t behind": dict(h=0.01, Mz=0.2, t=0.0),
-                 "t nan": dict(h=0.01, Mz=0.2, t=math.nan)}}
-        out = {{}}
-        for name, kw in cases.items():
-            n = len(fmu.log)
-            st = fmu.step(**kw)
-            out[name] = [st, [m for s, m in fmu.log[n:]], fmu.get("theta", "omega", "energy")]
-        result["cases"] = out
-        result["before"] = before
-        good += fmu.run(0.2, 0.01, 1)  # a valid step continues as if nothing happened
-        result["continued"] = good == ref_traj
-        fmu.free()
-    """)
+def test_bad_steps_are_discarded_logged_and_lose_nothing(fmu_path, fidelity):
+    res = run_driver(fmu_path, "fmu_errors.bad_steps", fidelity=fidelity)
     for name, (status, msgs, state) in res["cases"].items():
         assert status == 2, name  # fmi2Discard
         assert len(msgs) == 1 and msgs[0].startswith("doStep refused"), (name, msgs)
@@ -62,24 +37,10 @@ STEP_FAILURES = {"full": (1e7, 0.01, "step refused"),
 
 
 @pytest.mark.parametrize("fidelity", sorted(STEP_FAILURES))
-def test_step_failure_is_discarded_with_the_state_restored(fidelity):
+def test_step_failure_is_discarded_with_the_state_restored(fmu_path, fidelity):
     """The step must come back as Discard with the start state, and the run continue."""
     Mz, h, kind = STEP_FAILURES[fidelity]
-    res = run_fmu(f"""
-        F = {fidelity!r}
-        ref = Instance(FMU, "ref"); assert ref.init(maxh=0.06, dt_max=0.1, fidelity=F) == 0
-        ref_traj = ref.run(0.2, 0.01, 2); ref.free()
-        fmu = Instance(FMU); assert fmu.init(maxh=0.06, dt_max=0.1, fidelity=F) == 0
-        traj = fmu.run(0.2, 0.01, 1)
-        before = fmu.get("theta", "omega")
-        n = len(fmu.log)
-        result["status"] = fmu.step({h!r}, Mz={Mz!r})
-        result["msgs"] = [m for s, m in fmu.log[n:]]
-        result["same"] = fmu.get("theta", "omega") == before
-        traj += fmu.run(0.2, 0.01, 1)
-        result["continued"] = traj == ref_traj
-        fmu.free()
-    """)
+    res = run_driver(fmu_path, "fmu_errors.step_failure", fidelity=fidelity, Mz=Mz, h=h)
     assert res["status"] == 2
     assert len(res["msgs"]) == 1 and kind in res["msgs"][0]
     assert res["msgs"][0].startswith("doStep discarded")
@@ -107,20 +68,8 @@ BAD_PARAMETERS = [
 ]
 
 
-def test_invalid_parameters_fail_initialization_with_a_clear_message():
-    res = run_fmu(f"""
-        out = []
-        for params, _ in json.loads({json.dumps(BAD_PARAMETERS)!r}):
-            fmu = Instance(FMU)
-            n0 = len(fmu.log)
-            exit_status = fmu.init(**dict(params, maxh=params.get("maxh", 0.06)))
-            init_log = fmu.log[n0:]
-            n1 = len(fmu.log)
-            step_status = fmu.step(0.01, Mz=0.1)
-            out.append([exit_status, init_log, step_status, fmu.log[n1:], fmu.get("theta")])
-            fmu.free()
-        result["out"] = out
-    """)
+def test_invalid_parameters_fail_initialization_with_a_clear_message(fmu_path):
+    res = run_driver(fmu_path, "fmu_errors.invalid_parameters", cases=BAD_PARAMETERS)
     for (params, expected), (exit_st, init_log, step_st, step_log, theta) in zip(
             BAD_PARAMETERS, res["out"]):
         # pythonfmu 0.7.0 ignores exit_initialization_mode's return value and turns any
@@ -135,25 +84,13 @@ def test_invalid_parameters_fail_initialization_with_a_clear_message():
         assert "not initialized" in step_log[0][1] and expected in step_log[0][1]
 
 
-def test_percent_in_a_message_reaches_a_c_host_unmangled():
-    res = run_fmu("""
-        fmu = Instance(FMU)
-        fmu.init(maxh=0.06, fidelity="50%d%s%n")
-        result["log"] = fmu.log
-        fmu.free()
-    """)
+def test_percent_in_a_message_reaches_a_c_host_unmangled(fmu_path):
+    res = run_driver(fmu_path, "fmu_errors.percent_in_message")
     assert "got '50%d%s%n'" in res["log"][0][1]
 
 
-def test_parameters_are_fixed_after_initialization():
-    res = run_fmu("""
-        fmu = Instance(FMU); assert fmu.init(maxh=0.06, fidelity="full") == 0
-        fmu.set(maxh=0.01, fidelity="rigid")
-        result["values"] = fmu.get("maxh", "fidelity")
-        result["log"] = fmu.log
-        result["step"] = fmu.step(0.01, Mz=0.1)
-        fmu.free()
-    """)
+def test_parameters_are_fixed_after_initialization(fmu_path):
+    res = run_driver(fmu_path, "fmu_errors.fixed_after_initialization")
     assert res["values"] == [0.06, "full"]
     assert [s for s, _ in res["log"]] == [3, 3]
     assert "parameter maxh is fixed after initialization" in res["log"][0][1]

@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from fmu_helpers import FIDELITIES, run_fmu
+from fmu_helpers import FIDELITIES, run_driver
 
 NAMES = ("mass", "inertia", "l_com")
 
@@ -25,24 +25,8 @@ def _reference(**params):
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_mass_properties_of_the_mesh_in_and_after_initialization(fidelity):
-    res = run_fmu(f"""
-        fmu = Instance(FMU)
-        fmu.fmu.setupExperiment(startTime=0.0)
-        fmu.fmu.enterInitializationMode()
-        fmu.set(maxh=0.06, fidelity={fidelity!r})
-        result["init_mode"] = fmu.get("mass", "inertia", "l_com")
-        rho = fmu.get("rho")
-        fmu.set(rho=2 * rho)  # a parameter change in initialization mode is seen
-        result["heavier"] = fmu.get("mass", "inertia", "l_com")
-        fmu.set(rho=rho)
-        fmu.fmu.exitInitializationMode()
-        result["after_init"] = fmu.get("mass", "inertia", "l_com")
-        fmu.run(0.3, 0.01, 3)
-        result["after_steps"] = fmu.get("mass", "inertia", "l_com")  # fixed: they do not move
-        result["errors"] = fmu.errors()
-        fmu.free()
-    """)
+def test_mass_properties_of_the_mesh_in_and_after_initialization(fmu_path, fidelity):
+    res = run_driver(fmu_path, "fmu_mass_properties.in_and_after_initialization", fidelity=fidelity)
     ref = _reference(maxh=0.06)
     assert res["errors"] == []
     for key in ("init_mode", "after_init", "after_steps"):
@@ -52,26 +36,11 @@ def test_mass_properties_of_the_mesh_in_and_after_initialization(fidelity):
     assert l2 == pytest.approx(ref[2], rel=1e-12)  # uniform density: same centre of mass
 
 
-def test_mass_properties_follow_the_geometry_and_survive_bad_values():
+def test_mass_properties_follow_the_geometry_and_survive_bad_values(fmu_path):
     """A longer pendulum moves the centre of mass out; an invalid parameter set in
     initialization mode gives NaN with a Warning (never a crash), and the FMU still
     initializes once the value is corrected."""
-    res = run_fmu("""
-        fmu = Instance(FMU)
-        fmu.fmu.setupExperiment(startTime=0.0)
-        fmu.fmu.enterInitializationMode()
-        fmu.set(maxh=0.06, l_center=0.3)
-        result["long"] = fmu.get("mass", "inertia", "l_com")
-        fmu.set(nu=0.5)
-        n = len(fmu.log)
-        result["bad"] = fmu.get("mass")
-        result["bad_log"] = fmu.log[n:]
-        fmu.set(nu=0.3)
-        result["exit"] = fmu.status(fmu.fmu.exitInitializationMode)[0]
-        result["after"] = fmu.get("mass", "inertia", "l_com")
-        result["step"] = fmu.step(0.01, Mz=0.1)
-        fmu.free()
-    """)
+    res = run_driver(fmu_path, "fmu_mass_properties.geometry_and_bad_values")
     ref_long = _reference(maxh=0.06, l_center=0.3)
     assert res["long"] == pytest.approx(ref_long, rel=1e-12)
     assert res["long"][2] > _reference(maxh=0.06)[2]
@@ -81,26 +50,10 @@ def test_mass_properties_follow_the_geometry_and_survive_bad_values():
     assert res["after"] == pytest.approx(ref_long, rel=1e-12)
 
 
-def test_controller_plant_reads_the_fmu_mass_properties():
+def test_controller_plant_reads_the_fmu_mass_properties(fmu_path):
     """`FMUPlant.rigid_properties()` finds the names it looks for and uses the FMU's values:
     the mesh fallback is disabled in the driver, so a name mismatch would fail here."""
-    res = run_fmu("""
-        from controllers.plants import FMU_MASS_NAMES, FMUPlant
-        plant = FMUPlant(FMU, parameters={"maxh": 0.06, "fidelity": "reduced"})
-        plant.initialize()
-        import fmu_pendulum.rigid as rigid_module
-
-        def no_fallback(*args, **kwargs):
-            raise AssertionError("rigid_properties integrated the mesh instead of reading the FMU")
-        rigid_module.RigidProperties.from_mesh = no_fallback
-        props = plant.rigid_properties()
-        result["names"] = list(FMU_MASS_NAMES)
-        result["props"] = [props.mass, props.inertia, props.l_com, props.g]
-        result["direct"] = list(plant.get_real(list(FMU_MASS_NAMES)))
-        result["module"] = rigid_module.__file__
-        result["unzip"] = str(plant._unzipdir)
-        plant.close()
-    """)
+    res = run_driver(fmu_path, "fmu_mass_properties.controller_plant")
     assert res["names"] == list(NAMES)
     assert res["props"][:3] == res["direct"]
     assert res["props"][:3] == pytest.approx(_reference(maxh=0.06), rel=1e-12)

@@ -1,32 +1,15 @@
 """fmpy.simulate_fmu drives the FMU end to end with a piecewise-constant input signal for Mz."""
 import numpy as np
 
-from fmu_helpers import run_fmu
+from fmu_helpers import run_driver
 
 
-def test_simulate_fmu_with_an_input_signal():
+def test_simulate_fmu_with_an_input_signal(fmu_path):
     """Mz = 0.2 N m until t = 0.105 s, then −0.2 N m. fmpy adds a communication point at the
     input event, so the run also exercises variable step sizes (0.005 around the switch); a
     hand-written master on the same time grid with the same held inputs must match it.
-    simulate_fmu gets the extracted folder the hand loop uses (see fmu_helpers.extracted)."""
-    res = run_fmu("""
-        import numpy as np
-        signal = np.array([(0.0, 0.2), (0.105, 0.2), (0.105, -0.2), (0.3, -0.2)],
-                          dtype=[("time", np.float64), ("Mz", np.float64)])
-        out = fmpy.simulate_fmu(extracted(FMU), start_values={"maxh": 0.06}, input=signal,
-                                stop_time=0.2, output_interval=0.01,
-                                output=["theta", "omega", "energy"])
-        result["sim"] = [out["time"].tolist(), out["theta"].tolist(), out["omega"].tolist(),
-                         out["energy"].tolist()]
-        f = Instance(FMU); assert f.init(maxh=0.06) == 0
-        grid = out["time"]
-        manual = [f.get("theta")]
-        for t0, t1 in zip(grid[:-1], grid[1:]):
-            assert f.step(t1 - t0, Mz=0.2 if t0 < 0.105 else -0.2, t=t0) == 0, f.log
-            manual.append(f.get("theta"))
-        result["manual"] = manual
-        f.free()
-    """)
+    simulate_fmu gets the extracted folder the hand loop uses (see drivers/fmu_instance.py)."""
+    res = run_driver(fmu_path, "fmu_simulate.input_signal")
     t, th, om, en = (np.array(a) for a in res["sim"])
     expected = np.sort(np.append(np.arange(21) * 0.01, 0.105))
     np.testing.assert_allclose(t, expected, atol=1e-12)

@@ -9,28 +9,14 @@ import pytest
 
 from fmu_pendulum import fidelity as fidelity_mod
 
-from fmu_helpers import FIDELITIES, run_fmu
+from fmu_helpers import FIDELITIES, run_driver
 
 COARSE = dict(maxh=0.06)
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_lifecycle_outputs_before_and_after_initialization(fidelity):
-    res = run_fmu(f"""
-        fmu = Instance(FMU)
-        result["start"] = fmu.get("theta", "omega", "dt_max", "scheme", "fidelity", "order")
-        fmu.fmu.setupExperiment(startTime=0.0)
-        fmu.fmu.enterInitializationMode()
-        fmu.set(maxh=0.06, theta0=0.3, omega0=-0.5, fidelity={fidelity!r})
-        result["in_init"] = fmu.get("theta", "omega")
-        fmu.fmu.exitInitializationMode()
-        result["after_init"] = fmu.get("theta", "omega", "alpha", "energy", "sigma_vm_max")
-        result["steps"] = [fmu.step(0.01, Mz=0.0) for _ in range(3)]
-        result["after_steps"] = fmu.get("theta", "omega", "alpha", "energy", "sigma_vm_max")
-        result["reread"] = fmu.get("energy", "sigma_vm_max")
-        result["errors"] = fmu.errors()
-        fmu.free()
-    """)
+def test_lifecycle_outputs_before_and_after_initialization(fmu_path, fidelity):
+    res = run_driver(fmu_path, "fmu_step_api.lifecycle", fidelity=fidelity)
     assert res["start"] == [0.0, 0.0, fidelity_mod.DEFAULT_DT_MAX, fidelity_mod.DEFAULT_SCHEME,
                             fidelity_mod.DEFAULT_FIDELITY, 2]
     assert res["in_init"] == [0.3, -0.5]  # initial=exact: the parameters' values
@@ -52,7 +38,7 @@ def test_lifecycle_outputs_before_and_after_initialization(fidelity):
 
 
 @pytest.mark.parametrize("fidelity", ["full", "reduced"])
-def test_constant_torque_matches_rigid_reference(fidelity):
+def test_constant_torque_matches_rigid_reference(fmu_path, fidelity):
     """Mz = 0.2 N m with gravity for 0.3 s vs the rigid ODE of the same mesh.
 
     Measured |θ_full − θ_rigid| at maxh=0.06: 4.5e-8 rad after 0.1 s (elastic correction plus
@@ -60,12 +46,8 @@ def test_constant_torque_matches_rigid_reference(fidelity):
     growth over 0.3 s and is still 1e-4 of the motion (θ ≈ 0.09 rad). The reduced model has the
     same elastic correction (docs/reduced.md) and a smaller time error.
     """
-    res = run_fmu(f"""
-        fmu = Instance(FMU)
-        assert fmu.init(maxh=0.06, fidelity={fidelity!r}) == 0
-        result["traj"] = fmu.run(0.2, 0.01, 30)
-        fmu.free()
-    """)
+    res = run_driver(fmu_path, "fmu_step_api.trajectory", Mz=0.2, h=0.01, n=30, maxh=0.06,
+                     fidelity=fidelity)
     from fmu_pendulum import PendulumParams
     from fmu_pendulum.geometry import make_mesh
     from fmu_pendulum.rigid import RigidProperties, simulate
@@ -80,14 +62,9 @@ def test_constant_torque_matches_rigid_reference(fidelity):
     np.testing.assert_allclose(traj[:, 1], om[1:], atol=2e-5, rtol=0)
 
 
-def test_rigid_fidelity_matches_rigid_reference():
-    res = run_fmu("""
-        fmu = Instance(FMU)
-        assert fmu.init(maxh=0.06, fidelity="rigid", theta0=1.0) == 0
-        result["traj"] = fmu.run(0.0, 0.05, 10)
-        result["lazy"] = fmu.get("alpha", "energy", "sigma_vm_max")
-        fmu.free()
-    """)
+def test_rigid_fidelity_matches_rigid_reference(fmu_path):
+    res = run_driver(fmu_path, "fmu_step_api.trajectory", Mz=0.0, h=0.05, n=10, maxh=0.06,
+                     fidelity="rigid", theta0=1.0)
     from fmu_pendulum import PendulumParams
     from fmu_pendulum.geometry import make_mesh
     from fmu_pendulum.rigid import RigidProperties, simulate
@@ -104,52 +81,23 @@ def test_rigid_fidelity_matches_rigid_reference():
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_reset_returns_to_the_initial_state(fidelity):
-    res = run_fmu(f"""
-        fmu = Instance(FMU)
-        assert fmu.init(maxh=0.06, theta0=0.2, fidelity={fidelity!r}) == 0
-        first = fmu.run(0.1, 0.01, 5)
-        fmu.fmu.reset()
-        result["after_reset"] = fmu.get("theta", "maxh")  # back to defaults: not initialized
-        assert fmu.init(maxh=0.06, theta0=0.2, fidelity={fidelity!r}) == 0
-        second = fmu.run(0.1, 0.01, 5)
-        result["same"] = first == second
-        result["errors"] = fmu.errors()
-        fmu.free()
-    """)
+def test_reset_returns_to_the_initial_state(fmu_path, fidelity):
+    res = run_driver(fmu_path, "fmu_step_api.reset", fidelity=fidelity)
     assert res["after_reset"] == [0.0, 0.03]
     assert res["same"] is True  # bit for bit
     assert res["errors"] == []
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_two_instances_in_one_process_are_independent(fidelity):
+def test_two_instances_in_one_process_are_independent(fmu_path, fidelity):
     """Two instances of the same fidelity with different parameters and inputs, interleaved,
     give exactly what each gives alone (no shared model caches between instances)."""
-    res = run_fmu(f"""
-        F = {fidelity!r}
-        a = Instance(FMU, "a"); b = Instance(FMU, "b")
-        assert a.init(maxh=0.06, fidelity=F) == 0
-        assert b.init(maxh=0.06, gravity=False, fidelity=F, theta0=0.5) == 0
-        ta, tb = [], []
-        for k in range(4):  # interleaved, different inputs
-            assert a.step(0.01, Mz=0.2) == 0
-            assert b.step(0.01, Mz=-0.1) == 0
-            ta.append(a.get("theta", "omega")); tb.append(b.get("theta", "omega"))
-        a.free(); b.free()
-        sa = Instance(FMU, "sa"); assert sa.init(maxh=0.06, fidelity=F) == 0
-        ra = sa.run(0.2, 0.01, 4); sa.free()
-        sb = Instance(FMU, "sb")
-        assert sb.init(maxh=0.06, gravity=False, theta0=0.5, fidelity=F) == 0
-        rb = sb.run(-0.1, 0.01, 4); sb.free()
-        result["same"] = [ta == ra, tb == rb]
-        result["differ"] = ta != tb
-    """)
+    res = run_driver(fmu_path, "fmu_step_api.two_instances", fidelity=fidelity)
     assert res["same"] == [True, True]
     assert res["differ"] is True
 
 
-def test_instantiate_free_loop_does_not_leak():
+def test_instantiate_free_loop_does_not_leak(fmu_path):
     """20 instantiate/initialize/step/free cycles over the three fidelities; resident memory
     must level off.
 
@@ -157,21 +105,7 @@ def test_instantiate_free_loop_does_not_leak():
     cycle 5 to 20 (allocator arenas, levelling off: the last 6 cycles +0.1 MB). The bounds
     (25 MB over 15 cycles, 5 MB over the last 5) catch any steady leak of 1 MB per cycle.
     """
-    res = run_fmu("""
-        def rss_mb():
-            with open("/proc/self/status") as f:
-                for line in f:
-                    if line.startswith("VmRSS"):
-                        return int(line.split()[1]) / 1024
-        rss = []
-        for k in range(20):
-            f = Instance(FMU, f"loop{k}")
-            assert f.init(maxh=0.06, fidelity=("full", "reduced", "rigid")[k % 3]) == 0
-            assert f.step(0.01, Mz=0.1) == 0
-            f.free()
-            rss.append(rss_mb())
-        result["rss"] = rss
-    """)
+    res = run_driver(fmu_path, "fmu_step_api.instantiate_free_loop", cycles=20)
     rss = res["rss"]
     print("RSS [MB] per cycle:", [round(r, 1) for r in rss])
     assert rss[-1] - rss[4] < 25.0

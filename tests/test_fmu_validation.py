@@ -5,26 +5,16 @@ import pytest
 
 from fmu_pendulum import fidelity as fidelity_mod
 
-from fmu_helpers import FIDELITIES, built_fmu, run_fmu
+from fmu_helpers import FIDELITIES, run_driver
 
 
-def test_validate_fmu_reports_no_problems():
-    res = run_fmu("""
-        from fmpy.validation import validate_fmu
-        result["problems"] = validate_fmu(FMU)
-    """)
+def test_validate_fmu_reports_no_problems(fmu_path):
+    res = run_driver(fmu_path, "fmu_validation.validate")
     assert res["problems"] == []
 
 
-def test_model_description_declares_interface_and_capabilities():
-    res = run_fmu("""
-        md = fmpy.read_model_description(FMU)
-        cs = md.coSimulation
-        result["caps"] = [cs.modelIdentifier, cs.canHandleVariableCommunicationStepSize,
-                          cs.canGetAndSetFMUstate, cs.canSerializeFMUstate]
-        result["vars"] = {v.name: [v.causality, v.variability, v.initial, v.type, v.unit, v.start]
-                          for v in md.modelVariables}
-    """)
+def test_model_description_declares_interface_and_capabilities(fmu_path):
+    res = run_driver(fmu_path, "fmu_validation.model_description")
     assert res["caps"] == ["FEMPendulum", True, True, True]
     v = res["vars"]
     assert v["Mz"][:2] == ["input", "continuous"] and v["Mz"][4:] == ["N.m", "0"]
@@ -47,8 +37,8 @@ def test_model_description_declares_interface_and_capabilities():
         assert v[name] == ["calculatedParameter", "fixed", "calculated", "Real", unit, None], name
 
 
-def test_archive_holds_only_the_package_pythonfmu_and_binaries():
-    with zipfile.ZipFile(built_fmu()) as z:
+def test_archive_holds_only_the_package_pythonfmu_and_binaries(fmu_path):
+    with zipfile.ZipFile(fmu_path) as z:
         names = z.namelist()
     assert "resources/fmu_slave.py" in names
     assert "resources/fmu_pendulum/fem.py" in names
@@ -65,20 +55,9 @@ def test_archive_holds_only_the_package_pythonfmu_and_binaries():
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_fresh_process_runs_the_packaged_copy(fidelity):
+def test_fresh_process_runs_the_packaged_copy(fmu_path, fidelity):
     """One step in a fresh process; the model modules come from the FMU's resources."""
-    res = run_fmu(f"""
-        import os
-        fmu = Instance(FMU)
-        result["init"] = fmu.init(maxh=0.06, gravity=False, fidelity={fidelity!r})
-        result["step"] = fmu.step(0.01, Mz=0.2)
-        result["theta"] = fmu.get("theta")
-        import fmu_pendulum, fmu_slave
-        result["files"] = [fmu_pendulum.__file__, fmu_slave.__file__] + sorted(
-            m.__file__ for n, m in sys.modules.items() if n.startswith("fmu_pendulum."))
-        result["unzip"] = str(fmu.fmu.unzipDirectory)
-        fmu.free()
-    """)
+    res = run_driver(fmu_path, "fmu_validation.packaged_copy", fidelity=fidelity)
     assert res["init"] == 0 and res["step"] == 0
     assert res["theta"] > 0
     for f in res["files"]:
@@ -86,7 +65,7 @@ def test_fresh_process_runs_the_packaged_copy(fidelity):
     assert any(f.endswith("fmu_pendulum/reduced.py") for f in res["files"])  # imported eagerly
 
 
-def test_build_requires_every_module_the_fmu_imports():
+def test_build_requires_every_module_the_fmu_imports(fmu_path):
     """build_fmu.py refuses an archive that lacks a module reachable from the entry module,
     lazy imports inside functions included (fidelity.py imports reduced.py only in its factory,
     reduced.py imports modes.py)."""
@@ -100,7 +79,7 @@ def test_build_requires_every_module_the_fmu_imports():
     required = build_fmu.required_modules()
     assert {"fmu_slave.py", "fidelity.py", "fem.py", "reduced.py", "modes.py", "linear.py",
             "rigid.py", "params.py"} <= required
-    with zipfile.ZipFile(built_fmu()) as z:
+    with zipfile.ZipFile(fmu_path) as z:
         packaged = {n.rsplit("/", 1)[1] for n in z.namelist()
                     if n.startswith("resources/fmu_pendulum/")}
     assert required - {"fmu_slave.py"} <= packaged

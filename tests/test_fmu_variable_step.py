@@ -11,35 +11,30 @@ splitting checks (same internal steps, irregular steps) run.
 """
 import pytest
 
-from fmu_helpers import FIDELITIES, run_fmu
+from fmu_helpers import FIDELITIES, run_driver
 
 
-def _theta(steps, dt_max, fidelity="full"):
-    return f"""
-f = Instance(FMU); assert f.init(maxh=0.06, dt_max={dt_max!r}, fidelity={fidelity!r}) == 0
-for h in {steps!r}:
-    assert f.step(h, Mz=0.2) == 0, f.log
-out.append(f.get("theta")); f.free()
-"""
+def _run(steps, dt_max, fidelity="full"):
+    """One run of drivers/fmu_variable_step.final_thetas: doSteps of `steps` at Mz = 0.2."""
+    return {"steps": steps, "dt_max": dt_max, "fidelity": fidelity}
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_one_step_equals_ten_when_dt_max_splits_them_alike(fidelity):
+def test_one_step_equals_ten_when_dt_max_splits_them_alike(fmu_path, fidelity):
     """dt_max = 0.01 (default): one doStep of 0.1 runs the same ten internal steps as ten
     doSteps of 0.01, so the two agree to round-off."""
-    res = run_fmu("out = []\n" + _theta([0.1], 0.01, fidelity)
-                  + _theta([0.01] * 10, 0.01, fidelity)
-                  + "result['th'] = out")
+    res = run_driver(fmu_path, "fmu_variable_step.final_thetas",
+                     runs=[_run([0.1], 0.01, fidelity), _run([0.01] * 10, 0.01, fidelity)])
     a, b = res["th"]
     assert abs(a - b) <= 1e-12
 
 
-def test_one_step_agrees_with_ten_within_the_integrator_error():
+def test_one_step_agrees_with_ten_within_the_integrator_error(fmu_path):
     """dt_max = 0.1: one doStep of 0.1 is one internal step, ten doSteps of 0.01 are ten; they
     must differ by the time error of the 0.1 step, estimated by Richardson extrapolation from
     the 0.1/0.05 pair at 4th order: err(0.1) ≈ 16/15 |θ(0.1) − θ(0.05)|."""
-    res = run_fmu("out = []\n" + _theta([0.1], 0.1) + _theta([0.05] * 2, 0.1)
-                  + _theta([0.01] * 10, 0.1) + "result['th'] = out")
+    res = run_driver(fmu_path, "fmu_variable_step.final_thetas",
+                     runs=[_run([0.1], 0.1), _run([0.05] * 2, 0.1), _run([0.01] * 10, 0.1)])
     one, two, ten = res["th"]
     err_est = 16 / 15 * abs(one - two)
     assert err_est > 0
@@ -48,16 +43,16 @@ def test_one_step_agrees_with_ten_within_the_integrator_error():
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_irregular_steps_stay_within_the_uniform_error(fidelity):
+def test_irregular_steps_stay_within_the_uniform_error(fmu_path, fidelity):
     """Steps of irregular size (all split to internal steps ≤ dt_max = 0.01) land on the same
     time; their error against a fine run is bounded by the uniform dt = 0.01 error, since the
     local errors scale with the step size (+1e-12 for the round-off of fidelities whose error at
     dt = 0.01 is itself near round-off)."""
     irregular = [0.013, 0.021, 0.004, 0.037, 0.025]  # sums to 0.1
     fine = 0.0005 if fidelity == "reduced" else 0.0025
-    res = run_fmu("out = []\n" + _theta(irregular, 0.01, fidelity)
-                  + _theta([0.01] * 10, 0.01, fidelity)
-                  + _theta([0.01] * 10, fine, fidelity) + "result['th'] = out")
+    res = run_driver(fmu_path, "fmu_variable_step.final_thetas",
+                     runs=[_run(irregular, 0.01, fidelity), _run([0.01] * 10, 0.01, fidelity),
+                           _run([0.01] * 10, fine, fidelity)])
     irr, uni, ref = res["th"]
     if fidelity == "reduced":
         # the reduced model's error is not monotonic in the step (Strang splitting against the

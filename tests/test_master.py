@@ -1,13 +1,9 @@
 """Co-simulation master: ZOH record semantics, sub-sampling, CSV round-trip, Ctrl-C, refused steps,
 and a small closed-loop run of the built FMU loaded through fmpy in a fresh process."""
 import io
-import json
 import math
 import os
 import signal
-import subprocess
-import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +14,8 @@ from controllers.master import (COMPLETED, FAILED, INTERRUPTED, Progress, read_c
 from controllers.pid import PID, bandwidth_from_torque_budget, place_pid
 from controllers.plants import PlantStepError, RigidPlant
 from fmu_pendulum.rigid import RigidProperties, simulate
+
+from fmu_helpers import run_driver
 
 REPO = Path(__file__).resolve().parent.parent
 PROPS = RigidProperties(mass=1.0842961, inertia=0.0442268, l_com=0.1816509, g=9.81)
@@ -141,70 +139,17 @@ def test_progress_lines_on_a_non_terminal():
 
 
 # ---------------------------------------------------------------------- the real FMU
-FMU_SCRIPT = """
-import json, math, os, signal, sys
-from controllers.master import run_closed_loop, write_csv
-from controllers.pid import PID, bandwidth_from_torque_budget, place_pid
-from controllers.plants import FMUPlant, RigidPlant
-
-REF, H = math.pi / 2, 0.01
-out = {}
-plant = FMUPlant(FMU, {"maxh": 0.06})
-plant.initialize()
-import fmu_pendulum
-out["module"] = fmu_pendulum.__file__
-props = plant.rigid_properties()
-out["props"] = [props.mass, props.inertia, props.l_com, props.g]
-u_max = 3 * props.mass * props.g * props.l_com
-gains = place_pid(props, REF, bandwidth_from_torque_budget(props, 0.0, REF, u_max))
-res = run_closed_loop(plant, PID(gains, 2 * H, u_max), REF, 0.6, H, substeps=2)
-write_csv(os.path.join(OUT, "fem.csv"), res.data)
-out["status"] = res.status
-ref = run_closed_loop(RigidPlant(props), PID(gains, 2 * H, u_max), REF, 0.6, H, substeps=2)
-write_csv(os.path.join(OUT, "rigid.csv"), ref.data)
-
-class NanAfter:  # a controller gone wrong: the FMU must refuse, the master must stop cleanly
-    dt = H
-    def __init__(self): self.k = 0
-    def update(self, r, th, om):
-        self.k += 1
-        return 0.3 if self.k < 5 else float("nan")
-res = run_closed_loop(FMUPlant(FMU, {"maxh": 0.06}), NanAfter(), REF, 0.2, H)
-out["nan"] = [res.status, res.message, len(res.data)]
-
-class SigintAt:
-    dt = H
-    def __init__(self): self.k = 0
-    def update(self, r, th, om):
-        self.k += 1
-        if self.k == 4:
-            os.kill(os.getpid(), signal.SIGINT)
-        return 0.3
-res = run_closed_loop(FMUPlant(FMU, {"maxh": 0.06}), SigintAt(), REF, 0.2, H)
-out["sigint"] = [res.status, len(res.data)]
-print("@@" + json.dumps(out))
-sys.stdout.flush(); sys.stderr.flush(); os._exit(0)  # pythonfmu 0.7.0 may abort in teardown
-"""
-
-
 @pytest.fixture(scope="module")
-def fmu_run(tmp_path_factory):
-    """Run FMU_SCRIPT in a fresh interpreter (cwd outside the repo) against the built FMU.
+def fmu_run(fmu_path, tmp_path_factory):
+    """drivers/master.closed_loop in a fresh interpreter (cwd outside the repo) against the built
+    FMU.
 
     maxh = 0.06 suffices: what is checked is the master and the plant in the loop, and the
     FEM-vs-rigid deviation of this loop is set by elasticity and time step, not by the mesh
     (measured 2.6e-4 rad after 2 s of the LQR loop with both maxh = 0.06 and 0.03).
     """
-    from fmu_helpers import built_fmu
-
     out = tmp_path_factory.mktemp("master_fmu")
-    script = f"FMU = {built_fmu()!r}\nOUT = {str(out)!r}\n" + textwrap.dedent(FMU_SCRIPT)
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    proc = subprocess.run([sys.executable, "-c", script], cwd=out, env=env, capture_output=True,
-                          text=True, timeout=300)
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@")]
-    assert proc.returncode == 0 and lines, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return json.loads(lines[-1][2:]), out
+    return run_driver(fmu_path, "master.closed_loop", timeout=300, out_dir=str(out)), out
 
 
 def test_fmu_loop_runs_the_packaged_model(fmu_run):
