@@ -1,0 +1,221 @@
+"""Write the golden outputs of tests/test_fmu_reference.py, one set per fidelity:
+
+    <fidelity>_in.csv        the input torque Mz(t) (a repeated time is a step)
+    <fidelity>_settings.json start values, stop time, H, and the tolerance of every column with
+                             its justification
+    <fidelity>_ref.csv       time, theta, omega, alpha, energy[, sigma_vm_max], one row per H
+
+    python tests/resources/make_references.py --reason "why"        [--fidelity X ...] [--force]
+    python tests/resources/make_references.py --sensitivity          [--fidelity X ...]
+
+It builds the FMU with build_fmu.py (as the test session does) and runs it through the same
+driver as the test (tests/drivers/reference.py: fmpy.simulate_fmu in a fresh process). Writing
+is a deliberate act: existing references are only replaced with --force, and every run prints
+what changed (max |new − old| per column, settings that differ). --reason is written into the
+header line of the CSVs with the date and the versions; say it in the commit too.
+
+--sensitivity writes nothing; it measures what the tolerances are made of: the same run twice
+(bit-identical?), θ0 moved by 1e-15 rad and the torque by 1 ulp (relative 2^-52). Rerun it after
+changing the numerics (Newton, mesh) and update TOLERANCES if the numbers moved.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import platform
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))  # tests/: fmu_helpers
+sys.path.insert(0, str(HERE.parent / "drivers"))  # reference.read_table (pure csv, no FMU)
+
+from fmu_helpers import FIDELITIES, build_fmu, run_driver  # noqa: E402
+from reference import read_table  # noqa: E402
+
+H = 0.01
+STOP_TIME = 1.0
+OUTPUTS = {"full": ("theta", "omega", "alpha", "energy", "sigma_vm_max"),
+           "reduced": ("theta", "omega", "alpha", "energy", "sigma_vm_max"),
+           "rigid": ("theta", "omega", "alpha", "energy")}  # a rigid body has no stress (NaN)
+# coarse mesh: the full run costs ~2–3 s; the default dt_max 0.04 gives one internal step per
+# H = 0.01, i.e. scheme "auto" runs Yoshida's composition
+START_VALUES = {f: {"fidelity": f, "maxh": 0.06, "dt_max": 0.04, "scheme": "auto",
+                    "gravity": True, "theta0": 0.5, "omega0": -0.3} for f in FIDELITIES}
+
+# Tolerances per column: |y − ref| ≤ atol. Each is 100× the larger of the two round-off
+# sensitivities measured by `--sensitivity` (θ0 + 1e-15 rad, Mz × (1 + 2^-52); reruns are
+# bit-identical), rounded up: room for another CPU, libm or BLAS, and still far below the effect
+# of a 1e-3 change of a physics constant (E, ρ, g through the FMU parameters, measured the same
+# way, quoted per column). Measured 2026-12-15 with the versions in the header.
+_WHY = ("100x the round-off sensitivity {s} (max of θ0 + 1e-15 rad and Mz x (1 + 2^-52); reruns "
+        "bit-identical); a 1e-3 change of E / rho / g moves it by {e} / {r} / {g}")
+
+
+def _tol(atol, s, e, r, g):
+    return {"atol": atol, "justification": _WHY.format(s=s, e=e, r=r, g=g)}
+
+
+TOLERANCES: dict[str, dict[str, dict]] = {
+    "full": {  # sensitivity set by the Newton tolerance (energy, stress: the elastic state)
+        "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
+        "theta": _tol(2e-12, "1.65e-14 rad", "1.0e-9", "7.2e-4", "2.2e-3"),
+        "omega": _tol(2e-11, "1.43e-13 rad/s", "1.3e-8", "4.7e-3", "1.6e-2"),
+        "alpha": _tol(6e-11, "5.65e-13 rad/s2", "3.0e-8", "3.9e-2", "1.1e-1"),
+        "energy": _tol(1e-8, "1.01e-10 J", "4.5e-8", "2.1e-3", "1.9e-3"),
+        "sigma_vm_max": _tol(20.0, "0.142 Pa (of 3.6e6)", "1.7e3", "2.0e3", "1.9e3"),
+    },
+    "reduced": {  # sigma_vm_max carries the undamped modal vibration: phase-sensitive
+        "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
+        "theta": _tol(2e-13, "2.0e-15 rad", "4.6e-8", "7.2e-4", "2.2e-3"),
+        "omega": _tol(2e-12, "1.2e-14 rad/s", "2.3e-6", "4.7e-3", "1.6e-2"),
+        "alpha": _tol(7e-12, "6.8e-14 rad/s2", "1.3e-4", "3.9e-2", "1.1e-1"),
+        "energy": _tol(4e-13, "3.6e-15 J", "5.0e-5", "2.1e-3", "1.9e-3"),
+        "sigma_vm_max": _tol(1.0, "7.8e-3 Pa (of 4.8e6)", "3.3e6", "4.0e6", "1.4e3"),
+    },
+    "rigid": {  # E does not enter the rigid ODE: only rho and g can be caught
+        "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
+        "theta": _tol(1e-13, "1.0e-15 rad", "0 (no elasticity)", "7.2e-4", "2.2e-3"),
+        "omega": _tol(7e-13, "6.2e-15 rad/s", "0 (no elasticity)", "4.7e-3", "1.6e-2"),
+        "alpha": _tol(4e-12, "3.9e-14 rad/s2", "0 (no elasticity)", "3.9e-2", "1.1e-1"),
+        "energy": _tol(2e-13, "1.3e-15 J", "0 (no elasticity)", "2.1e-3", "1.9e-3"),
+    },
+}
+
+
+def input_rows():
+    """0.5 N m to 0.2 s, −1 N m to 0.4 s, 0 to 0.5 s, then 0.8 sin(4π(t − 0.5)) N m to 1 s,
+    sampled on the H grid (fmpy holds the value at each communication point over the step; every
+    step time is a grid point, so fmpy inserts no extra communication points)."""
+    rows = [(0.0, 0.5), (0.2, 0.5), (0.2, -1.0), (0.4, -1.0), (0.4, 0.0), (0.5, 0.0)]
+    for k in range(1, 51):
+        t = round(0.5 + k * H, 12)
+        rows.append((t, 0.8 * math.sin(4 * math.pi * (t - 0.5))))
+    return rows
+
+
+def versions() -> str:
+    import fmpy
+    import ngsolve
+    import numpy
+    import pythonfmu
+    import scipy
+    return (f"python {platform.python_version()}, ngsolve {ngsolve.__version__}, numpy "
+            f"{numpy.__version__}, scipy {scipy.__version__}, fmpy {fmpy.__version__}, "
+            f"pythonfmu {pythonfmu.__version__}, {platform.machine()}")
+
+
+def write_csv(path: Path, header: str, columns: dict[str, list[float]]):
+    names = list(columns)
+    lines = [f"# {header}", ",".join(names)]
+    lines += [",".join(repr(float(columns[n][i])) for n in names)
+              for i in range(len(columns[names[0]]))]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def run(fmu: str, fidelity: str, input_csv: Path, start_values: dict | None = None) -> dict:
+    return run_driver(fmu, "reference.simulate", timeout=300, input_csv=str(input_csv),
+                      start_values=start_values or START_VALUES[fidelity], stop_time=STOP_TIME,
+                      H=H, outputs=list(OUTPUTS[fidelity]))
+
+
+def max_diff(a: dict, b: dict) -> dict:
+    out = {}
+    for name in a:
+        x, y = a[name], b.get(name)
+        if y is None or len(x) != len(y):
+            out[name] = "shape differs"
+            continue
+        d = [abs(p - q) for p, q in zip(x, y) if not (math.isnan(p) and math.isnan(q))]
+        out[name] = max(d) if d else 0.0
+    return out
+
+
+def sensitivity(fmu: str, fidelity: str, tmp: Path):
+    rows = input_rows()
+    path = tmp / f"{fidelity}_in.csv"
+    write_csv(path, "sensitivity", {"time": [t for t, _ in rows], "Mz": [m for _, m in rows]})
+    base = run(fmu, fidelity, path)
+    again = run(fmu, fidelity, path)
+    sv = dict(START_VALUES[fidelity], theta0=START_VALUES[fidelity]["theta0"] + 1e-15)
+    theta0 = run(fmu, fidelity, path, sv)
+    ulp = tmp / f"{fidelity}_in_ulp.csv"
+    write_csv(ulp, "sensitivity", {"time": [t for t, _ in rows],
+                                   "Mz": [m * (1 + 2.0 ** -52) for _, m in rows]})
+    torque = run(fmu, fidelity, ulp)
+    print(f"{fidelity}: max |Δ| per column")
+    for label, other in (("rerun", again), ("theta0 + 1e-15 rad", theta0),
+                         ("Mz × (1 + 2^-52)", torque)):
+        d = max_diff(base, other)
+        print(f"  {label:20s} " + "  ".join(f"{k} {v:.2e}" for k, v in d.items() if k != "time"))
+    print("  max |ref| per column " + "  ".join(
+        f"{k} {max(abs(v) for v in base[k] if not math.isnan(v)):.3e}" for k in base
+        if k != "time" and not all(math.isnan(v) for v in base[k])))
+
+
+def write_reference(fmu: str, fidelity: str, reason: str, force: bool) -> bool:
+    paths = {k: HERE / f"{fidelity}_{k}" for k in ("in.csv", "settings.json", "ref.csv")}
+    exists = [p.name for p in paths.values() if p.exists()]
+    header = (f"written {datetime.date.today().isoformat()} by tests/resources/make_references.py"
+              f" ({versions()}); reason: {reason}")
+    rows = input_rows()
+    with tempfile.TemporaryDirectory() as tmp:
+        new_in = Path(tmp) / paths["in.csv"].name
+        write_csv(new_in, header, {"time": [t for t, _ in rows], "Mz": [m for _, m in rows]})
+        ref = run(fmu, fidelity, new_in)
+        settings = {"start_values": START_VALUES[fidelity], "stop_time": STOP_TIME, "H": H,
+                    "outputs": list(OUTPUTS[fidelity]),
+                    "tolerance": TOLERANCES[fidelity]}
+        # what changed against the references in the repository
+        if paths["ref.csv"].exists():
+            old = read_table(paths["ref.csv"])
+            print(f"{fidelity}: max |new − old| per column: " + ", ".join(
+                f"{k} {v if isinstance(v, str) else format(v, '.3e')}"
+                for k, v in max_diff(ref, old).items()))
+        else:
+            print(f"{fidelity}: new reference ({len(ref['time'])} rows)")
+        if paths["settings.json"].exists():
+            old_settings = json.loads(paths["settings.json"].read_text())
+            for key in sorted((set(settings) | set(old_settings)) - {"comment"}):
+                if settings.get(key) != old_settings.get(key):
+                    print(f"  settings.{key}: {old_settings.get(key)!r} -> {settings.get(key)!r}")
+        if paths["in.csv"].exists() and read_table(paths["in.csv"]) != read_table(new_in):
+            print("  the input signal changed")
+        if exists and not force:
+            print(f"  not written: {', '.join(exists)} exist (use --force to replace them)")
+            return False
+        paths["in.csv"].write_text(new_in.read_text())
+    write_csv(paths["ref.csv"], header, ref)
+    paths["settings.json"].write_text(json.dumps(
+        {"comment": header, **settings}, indent=2, ensure_ascii=False) + "\n")
+    print(f"  wrote {', '.join(p.name for p in paths.values())}")
+    return True
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--fidelity", action="append", choices=FIDELITIES,
+                    help="only this fidelity (repeatable); default all")
+    ap.add_argument("--force", action="store_true", help="replace existing references")
+    ap.add_argument("--reason", help="why the references are (re)written; goes in the header")
+    ap.add_argument("--sensitivity", action="store_true",
+                    help="measure repeatability and round-off sensitivity; write nothing")
+    args = ap.parse_args(argv)
+    if not args.sensitivity and not args.reason:
+        ap.error("--reason is required when writing references")
+    with tempfile.TemporaryDirectory(prefix="make_refs_") as tmp:
+        fmu = build_fmu(tmp)
+        refused = []
+        for fidelity in args.fidelity or FIDELITIES:
+            if args.sensitivity:
+                sensitivity(fmu, fidelity, Path(tmp))
+            elif not write_reference(fmu, fidelity, args.reason, args.force):
+                refused.append(fidelity)
+    return 1 if refused else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
