@@ -30,7 +30,8 @@ def test_gain_is_dlqr_and_stabilizes():
     K, _, _ = control.dlqr(ctrl.A, ctrl.B, ctrl.Q, ctrl.R)
     np.testing.assert_allclose(ctrl.K, np.asarray(K)[0], rtol=1e-12)
     assert np.all(np.abs(np.linalg.eigvals(ctrl.A - ctrl.B @ ctrl.K[None, :])) < 1.0)
-    assert ctrl.feed_forward(REF) == pytest.approx(PROPS.mass * PROPS.g * PROPS.l_com)
+    # measured: m g ℓ sin(π/2) to the last bit (was pytest.approx's default rel 1e-6)
+    assert ctrl.feed_forward(REF) == pytest.approx(PROPS.mass * PROPS.g * PROPS.l_com, rel=1e-15)
 
 
 @pytest.mark.parametrize("scale", [1.0, 1.1, 0.9])
@@ -44,6 +45,8 @@ def test_reaches_and_holds_setpoint_with_model_mismatch(scale):
     m = step_metrics(d["time"], d["theta"], d["Mz"], REF)
     assert res.completed
     assert m["steady_state_error"] <= 1e-3
+    # measured 1.1e-5, 4.0e-5, 4.3e-5 rad at scale 1.0, 1.1, 0.9 (deterministic): 2x
+    assert m["steady_state_error"] <= {1.0: 2.2e-5, 1.1: 8e-5, 0.9: 8.6e-5}[scale]
     assert m["peak_torque"] <= U_MAX
 
 
@@ -54,7 +57,8 @@ def test_integral_is_what_removes_the_mismatch_error():
     d = run_closed_loop(RigidPlant(PROPS), ctrl, REF, 4.0, 0.01).data
     # feed-forward 10 % too large, proportional feedback only: offset ΔM/K_θ
     offset = (ctrl.feed_forward(REF) - PROPS.gravity_moment(REF)) / ctrl.K[0]
-    assert abs(d["theta"][-1] - REF) == pytest.approx(offset, rel=0.05)
+    # measured 9.3e-4 relative to the predicted offset 1.36e-2 rad: bound 2e-3 (was 5 %)
+    assert abs(d["theta"][-1] - REF) == pytest.approx(offset, rel=2e-3)
     assert offset > 1e-3
 
 

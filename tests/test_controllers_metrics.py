@@ -13,11 +13,13 @@ def test_first_order_response():
     tau, ref = 0.5, 2.0
     y = ref * (1 - np.exp(-T / tau))
     m = step_metrics(T, y, np.full_like(T, 3.0), ref, hold_window=1.0)
-    assert m["rise_time"] == pytest.approx(tau * math.log(9), abs=2e-4)
-    assert m["settling_time"] == pytest.approx(tau * math.log(50), abs=2e-4)
-    assert m["settling_time_tol"] == pytest.approx(tau * math.log(ref / 1e-3), abs=2e-4)
+    # read off the grid: measured 1.2e-5, 8.8e-5 and 4.9e-5 s off; bound one grid step dt = 1e-4
+    # (was 2e-4); the steady-state error measured 1.5e-9 relative (bound 5e-9, was 1e-3)
+    assert m["rise_time"] == pytest.approx(tau * math.log(9), abs=1e-4)
+    assert m["settling_time"] == pytest.approx(tau * math.log(50), abs=1e-4)
+    assert m["settling_time_tol"] == pytest.approx(tau * math.log(ref / 1e-3), abs=1e-4)
     assert m["overshoot"] == 0.0
-    assert m["steady_state_error"] == pytest.approx(ref * math.exp(-9.0 / tau), rel=1e-3)
+    assert m["steady_state_error"] == pytest.approx(ref * math.exp(-9.0 / tau), rel=5e-9)
     assert m["peak_torque"] == 3.0
 
 
@@ -29,7 +31,8 @@ def test_second_order_overshoot_and_negative_step():
     expected = 100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta ** 2))
     for sign in (1.0, -1.0):  # a step downwards has the same normalised metrics
         m = step_metrics(T, 0.3 + sign * y, np.zeros_like(T), 0.3 + sign)
-        assert m["overshoot"] == pytest.approx(expected, rel=1e-4)
+        # measured 3.5e-9 relative (the peak read off the grid); bound 3x (was 1e-4)
+        assert m["overshoot"] == pytest.approx(expected, rel=1.1e-8)
 
 
 def test_never_settling_run_gives_nan():

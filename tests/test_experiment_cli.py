@@ -61,18 +61,24 @@ def test_tiny_fem_run_writes_csv_png_and_table(tiny_fem_run):
 
 def test_tiny_fem_run_torque_replay_matches_fem_theta(tiny_fem_run):
     # acceptance: the torque recorded in the CSV, replayed open loop into the rigid ODE with
-    # zero-order hold, gives θ within 1e-3 rad of the FEM θ in the CSV over the whole run
+    # zero-order hold, gives θ within 1e-3 rad of the FEM θ in the CSV over the whole run.
+    # Measured (maxh 0.06, 0.8 s): replay PID 4.3e-6, LQR 2.1e-5 rad; FEM loop − rigid loop PID
+    # 2.9e-6, LQR 7.6e-6 rad. Deterministic: bounds 2x the measured values (were 1e-3)
+    replay_bound = {"pid": 9e-6, "lqr": 4.2e-5}
+    loop_bound = {"pid": 6e-6, "lqr": 1.6e-5}
     proc, out = tiny_fem_run
     path = out / "closed_loop.csv"
     d = read_csv(path)
     for c in ("pid", "lqr"):
         props, u_max = props_from_csv(path, c)
         th, _ = simulate(props, 0.0, 0.0, d[f"{c}_fem_Mz"][:-1], d["time"])
-        assert np.abs(th - d[f"{c}_fem_theta"]).max() < 1e-3
+        print(f"{c}: replay {np.abs(th - d[f'{c}_fem_theta']).max():.3e}, FEM − rigid loop "
+              f"{np.abs(d[f'{c}_fem_theta'] - d[f'{c}_rigid_theta']).max():.3e}")
+        assert np.abs(th - d[f"{c}_fem_theta"]).max() < replay_bound[c]
         assert np.abs(d[f"{c}_fem_Mz"]).max() <= u_max
         assert u_max == pytest.approx(3 * props.mass * props.g * props.l_com)
         # and the closed loops agree: the FEM loop is the rigid loop up to elasticity
-        assert np.abs(d[f"{c}_fem_theta"] - d[f"{c}_rigid_theta"]).max() < 1e-3
+        assert np.abs(d[f"{c}_fem_theta"] - d[f"{c}_rigid_theta"]).max() < loop_bound[c]
 
 
 def test_rigid_fidelity_lqr_reaches_setpoint(fmu_path, tmp_path):
@@ -82,9 +88,12 @@ def test_rigid_fidelity_lqr_reaches_setpoint(fmu_path, tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "[PASS] lqr: steady-state error" in proc.stdout
     d = read_csv(tmp_path / "closed_loop.csv")
-    assert abs(d["lqr_fem_theta"][-1] - 1.2) < 1e-3
-    # the FMU's rigid fidelity and the master's rigid plant are the same ODE
-    assert np.abs(d["lqr_fem_theta"] - d["lqr_rigid_theta"]).max() < 1e-9
+    print(f"final error {abs(d['lqr_fem_theta'][-1] - 1.2):.3e}, FMU rigid − master rigid "
+          f"{np.abs(d['lqr_fem_theta'] - d['lqr_rigid_theta']).max():.3e}")
+    # measured: final error 4.1e-6 rad (bound 2.2x, was 1e-3); the FMU's rigid fidelity and the
+    # master's rigid plant are the same ODE: measured bit-identical (bound 1e-15, was 1e-9)
+    assert abs(d["lqr_fem_theta"][-1] - 1.2) < 9e-6
+    assert np.abs(d["lqr_fem_theta"] - d["lqr_rigid_theta"]).max() <= 1e-15
 
 
 def test_bad_parameter_is_a_clear_error(fmu_path, tmp_path):

@@ -3,6 +3,9 @@
 The fixed traction p0·ω·N keeps its reference direction, so on a body turned by θ its moment is
 M·cos θ: it vanishes at 90° and brakes beyond (the tutorial's observation). The follower traction
 p0·ω·cof(F)·N turns with the hinge edge and keeps the full moment M.
+Measured (maxh 0.06, yoshida4, dt 0.01, 1.3 s): follower vs rigid ODE 2.4e-6 rad, fixed load vs
+I θ'' = M cos θ 1.1e-6 rad, follower vs fixed below 0.3 rad 8.4e-4 rad, final gap 1.12 rad. The
+bounds are ~1.8x these (the gap: 1/1.5 of it); they were 1e-4, 1e-4, 5e-3 and 0.5.
 """
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -25,19 +28,23 @@ def test_follower_tracks_rigid_and_fixed_load_loses_torque():
     mf, t, th_f, om_f = _run(True)
     _, _, th_x, om_x = _run(False)
     th_r, _ = rigid_reference(mf.rigid, SCENES["torque"], t)
-    assert np.max(np.abs(th_f - th_r)) < 1e-4  # measured 4e-6 (yoshida4, dt 0.01)
+    print(f"follower − rigid {np.max(np.abs(th_f - th_r)):.3e}")
+    assert np.max(np.abs(th_f - th_r)) < 4.5e-6
 
     # the fixed load follows I θ'' = M cos θ instead
     inertia = mf.rigid.inertia
     sol = solve_ivp(lambda _, y: (y[1], M * np.cos(y[0]) / inertia), (0, t[-1]), (0.0, 0.0),
                     t_eval=t, rtol=1e-11, atol=1e-12)
-    assert np.max(np.abs(th_x - sol.y[0])) < 1e-4
+    print(f"fixed − M cos θ ODE {np.max(np.abs(th_x - sol.y[0])):.3e}")
+    assert np.max(np.abs(th_x - sol.y[0])) < 2.2e-6
 
     # below 90° the two nearly coincide, past 90° the fixed load brakes the pendulum
     early = th_f < 0.3
-    assert np.max(np.abs(th_f[early] - th_x[early])) < 5e-3
+    print(f"early {np.max(np.abs(th_f[early] - th_x[early])):.3e}, "
+          f"final gap {th_f[-1] - th_x[-1]:.3e}")
+    assert np.max(np.abs(th_f[early] - th_x[early])) < 1.5e-3
     k90 = np.argmax(th_x > np.pi / 2)
     assert k90 > 0
     assert np.all(np.diff(om_x[k90 + 1:]) < 0)   # decelerating after passing 90°
     assert np.all(np.diff(om_f) > 0)             # the follower keeps accelerating
-    assert th_f[-1] - th_x[-1] > 0.5
+    assert th_f[-1] - th_x[-1] > 0.75

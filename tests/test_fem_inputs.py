@@ -63,7 +63,9 @@ def test_rejected_steps_are_retried_smaller():
     ref = FullPendulum(PendulumParams(maxh=COARSE), theta0=1.0,
                       options=SolverOptions(scheme="yoshida4"))
     ref.step(0.0, 0.05)
-    assert abs(m.theta - ref.theta) < 1e-4  # both accurate; sub-stepping is more so
+    print(f"rejections {m.stats['rejections']}, |Δθ| {abs(m.theta - ref.theta):.3e}")
+    # both accurate; sub-stepping is more so. Measured 1.1e-6 rad, bound 2x (was 1e-4)
+    assert abs(m.theta - ref.theta) < 2.2e-6
 
 
 @pytest.mark.parametrize("bad", [dict(maxh=0.0), dict(maxh=-0.1), dict(order=0), dict(order=1.5),

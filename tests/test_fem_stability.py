@@ -8,6 +8,12 @@ energy then drifts by ~1e-10 of m g ℓ per step (measured on the coarse mesh: s
 10 s: |ΔE|/(m g ℓ) = 3.6e-7; iterating every step to |Δu| < 1e-10 m instead gives 3e-10;
 spin at 20 rad/s, 5 s: |ΔE|/E ≈ 1e-10, |ΔL|/L ≈ 2e-11). The issue's bounds are 1 %; the tighter
 SOLVER_BOUND checks conservation to the Newton error over ~1e3 steps.
+Re-measured 2026-12-15 (same numbers at 0ff86a8, before the refactor): swing 10 s |ΔE|/(m g ℓ)
+3.6e-7, max θ − π/2 = −7.1e-7 rad; spin 20 rad/s 5 s |ΔE|/E 4.8e-8 and |ΔL|/L 2.5e-8 (not the
+1e-10 / 2e-11 quoted above), θ − 100 = −1.05e-2 rad, ω − 20 = −9.2e-5 rad/s; spin-up energy
+balance 2.3e-8 of the work, |L − M t|/(M t) 2.3e-3 at dt 0.01 and 1.7e-4 at 0.005 (×14.0);
+rotation-limited advance 7.2e-4 rad against 0.39 rad (×543). Conservation errors are Newton
+error: bounds 3x; the others are deterministic discretization errors: ~2x (ratios ÷1.4–1.8).
 """
 import math
 
@@ -29,10 +35,11 @@ def test_swing_from_horizontal_10s():
         th_max = max(th_max, abs(m.theta))
         if k % 50 == 49:
             drift = max(drift, abs(m.energy()["total"] - e0) / scale)
-    assert drift <= ISSUE_BOUND and drift <= SOLVER_BOUND
+    print(f"swing: drift {drift:.3e}, max θ − π/2 {th_max - math.pi / 2:.3e}")
+    assert drift <= ISSUE_BOUND and drift <= SOLVER_BOUND  # measured 3.6e-7: already < 3x
     # energy conservation forbids passing the release angle; 1e-6 rad covers the elastic part
     assert th_max <= math.pi / 2 + 1e-6
-    assert th_max >= math.pi / 2 - 1e-3  # and it does come back up on the other side
+    assert th_max >= math.pi / 2 - 1.5e-6  # and it does come back up (measured −7.1e-7)
     assert m.stats["steps"] == 1000
 
 
@@ -44,11 +51,14 @@ def test_free_spin_20rad_s_5s():
         m.step(0.0, 0.01)
         monotone &= m.theta > th_prev
         th_prev = m.theta
-    assert abs(m.energy()["total"] - e0) / e0 <= SOLVER_BOUND
-    assert abs(m.angular_momentum() - l0) / l0 <= SOLVER_BOUND
+    print(f"spin: |ΔE|/E {abs(m.energy()['total'] - e0) / e0:.3e}, "
+          f"|ΔL|/L {abs(m.angular_momentum() - l0) / l0:.3e}, θ − 100 {m.theta - 100.0:.3e}, "
+          f"ω − 20 {m.omega - 20.0:.3e}")
+    assert abs(m.energy()["total"] - e0) / e0 <= 1.5e-7       # measured 4.8e-8 (was 1e-6)
+    assert abs(m.angular_momentum() - l0) / l0 <= 7.5e-8      # measured 2.5e-8 (was 1e-6)
     assert monotone  # a free spin never turns back
-    assert abs(m.theta - 100.0) < 0.05  # 5 s at 20 rad/s; 4th-order phase error ≈ 1e-2 rad
-    assert abs(m.omega - 20.0) < 1e-3
+    assert abs(m.theta - 100.0) < 2e-2  # 5 s at 20 rad/s; measured −1.05e-2 rad (was 0.05)
+    assert abs(m.omega - 20.0) < 1.8e-4  # measured −9.2e-5 rad/s (was 1e-3)
 
 
 def _spin_up(dt):
@@ -65,14 +75,16 @@ def test_spin_up_energy_balance():
     m, e0 = _spin_up(0.01)
     e = m.energy()
     assert e["work"] > 40.0  # ≈ ½ (M t)² / I = 45 J, spun up to 45 rad/s
-    assert abs(e["total"] - e0 - e["work"]) <= SOLVER_BOUND * e["work"]
+    print(f"spin-up: balance {abs(e['total'] - e0 - e['work']) / e['work']:.3e}")
+    assert abs(e["total"] - e0 - e["work"]) <= 7e-8 * e["work"]  # measured 2.3e-8 (was 1e-6)
     # the follower moment at the midpoint configuration is M cos²(Δθ/2): at 45 rad/s and
     # dt 0.01 (Δθ ≈ 0.45 rad per step) measured |L − M t|/(M t) = 2.3e-3
     d10 = abs(m.angular_momentum() - 2.0) / 2.0
     m, _ = _spin_up(0.005)
     d05 = abs(m.angular_momentum() - 2.0) / 2.0
-    assert d10 < 1e-2
-    assert d05 < d10 / 8  # fourth order gives 16
+    print(f"spin-up: d10 {d10:.3e}, d05 {d05:.3e}, ratio {d10 / d05:.2f}")
+    assert d10 < 4.5e-3  # measured 2.3e-3 (was 1e-2)
+    assert d05 < d10 / 10  # fourth order gives 16; measured 14.0 (was 8)
 
 
 def test_advance_refines_internal_steps_for_fast_rotation():
@@ -92,6 +104,7 @@ def test_advance_refines_internal_steps_for_fast_rotation():
 
     err, steps = spin_up(0.2)
     err_coarse, steps_coarse = spin_up(math.inf)
+    print(f"advance: err {err:.3e}, coarse {err_coarse:.3e}, steps {steps}")
     assert steps_coarse == 55 and steps > 4 * steps_coarse
-    assert err <= 1e-3
-    assert err_coarse > 100 * err
+    assert err <= 1e-3  # measured 7.2e-4: already within 1.4x
+    assert err_coarse > 300 * err  # measured 543x (was 100x)

@@ -4,6 +4,10 @@ Hanging at rest under gravity, the vertical displacement where the rod meets the
 must match the 1D bar estimate δ = g/(E w h)(m_head L + ρ h w L²/2) ≈ 2.45e-8 m within 10 %
 (measured: −2.423e-8 m, 1 % off). Without h on the energy (the tutorial's form) the structure is
 1/h = 100 times too stiff.
+Measured 2026-12-15: sag 1.05 % off the bar estimate (bound 2 %, ~2x; the issue asks 10 %), the
+no-h ratio 1/h to 3.1e-14 (bound 1e-13, 3x round-off; was 1e-6), the elastic force h·K·u to
+6.7e-7 (bound 1.4e-6, 2x, deterministic nonlinearity; was 1e-5), the vectorized force equals the
+NGSolve form to 1.1e-11 (bound 3.5e-11, round-off; was 1e-10).
 """
 import numpy as np
 import pytest
@@ -28,11 +32,13 @@ def test_static_sag_matches_bar_estimate(model):
     est = statics.bar_estimate(P, model.rigid.mass)
     assert 2e-8 < est < 3e-8
     assert sag < 0
+    print(f"sag {sag:.4e}, estimate {est:.4e}, rel {abs(-sag - est) / est:.3e}")
     assert abs(-sag - est) / est < 0.10
+    assert abs(-sag - est) / est < 0.02
 
     no_h = statics.static_sag(linear.assemble(model.mesh, P, energy_thickness=1.0))
     sag_tutorial = no_h(model.mesh(*POINT))[1]
-    assert sag / sag_tutorial == pytest.approx(1.0 / P.thickness, rel=1e-6)
+    assert sag / sag_tutorial == pytest.approx(1.0 / P.thickness, rel=1e-13)
 
 
 def test_dynamic_model_internal_force_carries_thickness(model):
@@ -43,7 +49,8 @@ def test_dynamic_model_internal_force_carries_thickness(model):
     f = model.elastic.force(u)
     ku = ops.K @ u
     # relative difference is the Neo-Hookean nonlinearity at strain ~1e-7
-    assert np.linalg.norm(f - ku) <= 1e-5 * np.linalg.norm(ku)
+    print(f"|f − h K u| / |h K u| {np.linalg.norm(f - ku) / np.linalg.norm(ku):.3e}")
+    assert np.linalg.norm(f - ku) <= 1.4e-6 * np.linalg.norm(ku)
 
 
 def test_vectorized_force_equals_ngsolve_form(model):
@@ -71,4 +78,5 @@ def test_vectorized_force_equals_ngsolve_form(model):
     r = g_new.vec.CreateVector()
     a.Apply(g_new.vec, r)
     ref = r.FV().NumPy()
-    assert np.linalg.norm(f - ref) <= 1e-10 * np.linalg.norm(ref)
+    print(f"|f − NGSolve| / |NGSolve| {np.linalg.norm(f - ref) / np.linalg.norm(ref):.3e}")
+    assert np.linalg.norm(f - ref) <= 3.5e-11 * np.linalg.norm(ref)

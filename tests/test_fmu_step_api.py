@@ -12,6 +12,7 @@ from fmu_pendulum import fidelity as fidelity_mod
 from fmu_helpers import FIDELITIES, run_driver
 
 COARSE = dict(maxh=0.06)
+ENERGY_DRIFT_3_STEPS = {"full": 1e-10, "reduced": 1.1e-12, "rigid": 1e-13}  # relative
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
@@ -21,15 +22,18 @@ def test_lifecycle_outputs_before_and_after_initialization(fmu_path, fidelity):
                             fidelity_mod.DEFAULT_FIDELITY, 2]
     assert res["in_init"] == [0.3, -0.5]  # initial=exact: the parameters' values
     th, om, al, en, vm = res["after_init"]
-    assert abs(th - 0.3) < 1e-12 and abs(om + 0.5) < 1e-12
+    # measured: exactly the start values for all three (bound 1e-15, was 1e-12)
+    assert abs(th - 0.3) < 1e-15 and abs(om + 0.5) < 1e-15
     assert al < 0  # gravity pulls a pendulum at θ = 0.3 back
     assert np.isfinite(en)
     assert res["steps"] == [0, 0, 0] and res["errors"] == []
     th2, om2, al2, en2, vm2 = res["after_steps"]
     assert th2 < th and om2 < om  # swinging down towards θ = 0 and speeding up
     # no torque: energy conserved (energy-momentum FEM scheme; exact flows of the reduced
-    # model; DOP853 at rtol 1e-12 for the rigid ODE)
-    assert abs(en2 - en) < 1e-6 * abs(en)
+    # model; DOP853 at rtol 1e-12 for the rigid ODE). Measured |ΔE|/|E|: full 2.9e-11 (the
+    # Newton error), reduced 3.6e-13, rigid 0; bounds 3x that (rigid: 1e-13, a few hundred ulp)
+    print(f"{fidelity}: |ΔE|/|E| after 3 free steps {abs(en2 - en) / abs(en):.3e}")
+    assert abs(en2 - en) < ENERGY_DRIFT_3_STEPS[fidelity] * abs(en)
     if fidelity == "rigid":
         assert np.isnan(vm) and np.isnan(vm2)  # no stress in a rigid body: NaN
     else:
@@ -41,10 +45,10 @@ def test_lifecycle_outputs_before_and_after_initialization(fmu_path, fidelity):
 def test_constant_torque_matches_rigid_reference(fmu_path, fidelity):
     """Mz = 0.2 N m with gravity for 0.3 s vs the rigid ODE of the same mesh.
 
-    Measured |θ_full − θ_rigid| at maxh=0.06: 4.5e-8 rad after 0.1 s (elastic correction plus
-    the 4th-order time error 5.6e-8 of dt=0.01); the tolerance 2e-6 rad leaves room for the
-    growth over 0.3 s and is still 1e-4 of the motion (θ ≈ 0.09 rad). The reduced model has the
-    same elastic correction (docs/reduced.md) and a smaller time error.
+    The difference is the elastic correction plus the time error of dt=0.01 (the reduced model
+    has the same elastic correction, docs/reduced.md, and a smaller time error). Measured over
+    the 0.3 s at maxh=0.06: max |Δθ| 5.4e-7 rad (full), 2.7e-7 (reduced); max |Δω| 1.8e-6 and
+    1.4e-6 rad/s. Deterministic discretization errors: bounds ~1.8x that (were 2e-6 / 2e-5).
     """
     res = run_driver(fmu_path, "fmu_step_api.trajectory", Mz=0.2, h=0.01, n=30, maxh=0.06,
                      fidelity=fidelity)
@@ -58,11 +62,18 @@ def test_constant_torque_matches_rigid_reference(fmu_path, fidelity):
     th, om = simulate(props, 0.0, 0.0, lambda _: 0.2, t)
     traj = np.array(res["traj"])
     assert th[-1] > 0.05
-    np.testing.assert_allclose(traj[:, 0], th[1:], atol=2e-6, rtol=0)
-    np.testing.assert_allclose(traj[:, 1], om[1:], atol=2e-5, rtol=0)
+    print(f"{fidelity}: max|Δθ| {np.abs(traj[:, 0] - th[1:]).max():.3e}, "
+          f"max|Δω| {np.abs(traj[:, 1] - om[1:]).max():.3e}")
+    atol_theta, atol_omega = {"full": (1e-6, 3e-6), "reduced": (5e-7, 2.5e-6)}[fidelity]
+    np.testing.assert_allclose(traj[:, 0], th[1:], atol=atol_theta, rtol=0)
+    np.testing.assert_allclose(traj[:, 1], om[1:], atol=atol_omega, rtol=0)
 
 
 def test_rigid_fidelity_matches_rigid_reference(fmu_path):
+    """The FMU's rigid fidelity is the in-process rigid ODE (DOP853, rtol 1e-12) of the same
+    mesh, integrated per communication step instead of over the whole grid. Measured: max |Δθ|
+    5.6e-14 rad, |Δα| 3.6e-13 rad/s², |ΔE|/|E| 1.5e-15; bounds 3x that, round-off level (were
+    1e-10, 1e-8 and 1e-9)."""
     res = run_driver(fmu_path, "fmu_step_api.trajectory", Mz=0.0, h=0.05, n=10, maxh=0.06,
                      fidelity="rigid", theta0=1.0)
     from fmu_pendulum import PendulumParams
@@ -73,10 +84,13 @@ def test_rigid_fidelity_matches_rigid_reference(fmu_path):
     props = RigidProperties.from_mesh(make_mesh(p), p)
     th, om = simulate(props, 1.0, 0.0, lambda _: 0.0, np.arange(11) * 0.05)
     traj = np.array(res["traj"])
-    np.testing.assert_allclose(traj[:, 0], th[1:], atol=1e-10, rtol=0)
+    np.testing.assert_allclose(traj[:, 0], th[1:], atol=2e-13, rtol=0)
     alpha, energy, vm = res["lazy"]
-    assert abs(alpha - props.alpha(th[-1], 0.0)) < 1e-8
-    assert abs(energy - props.energy(1.0, 0.0)) < 1e-9 * abs(energy)  # conserved swing
+    print(f"rigid: max|Δθ| {np.abs(traj[:, 0] - th[1:]).max():.3e}, "
+          f"|Δα| {abs(alpha - props.alpha(th[-1], 0.0)):.3e}, "
+          f"|ΔE|/|E| {abs(energy - props.energy(1.0, 0.0)) / abs(energy):.3e}")
+    assert abs(alpha - props.alpha(th[-1], 0.0)) < 1.1e-12
+    assert abs(energy - props.energy(1.0, 0.0)) < 5e-15 * abs(energy)  # conserved swing
     assert vm is None or np.isnan(vm)  # a rigid body has no stress: NaN (JSON null)
 
 
@@ -102,11 +116,13 @@ def test_instantiate_free_loop_does_not_leak(fmu_path):
     must level off.
 
     Measured here: ~193 MB after the first cycle (interpreter, ngsolve), +12 to +16 MB from
-    cycle 5 to 20 (allocator arenas, levelling off: the last 6 cycles +0.1 MB). The bounds
-    (25 MB over 15 cycles, 5 MB over the last 5) catch any steady leak of 1 MB per cycle.
+    cycle 5 to 20 (allocator arenas, levelling off: the last 6 cycles +0.1 MB; re-measured
+    2026-12-15: +14.3 MB and +0.1 MB). The bounds (25 MB over 15 cycles, 2 MB over the last 5,
+    was 5 MB; memory is allocator-dependent, so not 3x of 0.1 MB) catch a steady leak of 0.5 MB
+    per cycle.
     """
     res = run_driver(fmu_path, "fmu_step_api.instantiate_free_loop", cycles=20)
     rss = res["rss"]
     print("RSS [MB] per cycle:", [round(r, 1) for r in rss])
     assert rss[-1] - rss[4] < 25.0
-    assert rss[-1] - rss[-6] < 5.0
+    assert rss[-1] - rss[-6] < 2.0

@@ -156,7 +156,10 @@ def test_fmu_loop_runs_the_packaged_model(fmu_run):
     res, _ = fmu_run
     assert "resources" in res["module"] and str(REPO) not in res["module"]
     m, inertia, l_com, g = res["props"]
-    assert m == pytest.approx(PROPS.mass, rel=1e-5) and g == 9.81
+    print(f"mass rel diff {abs(m - PROPS.mass) / PROPS.mass:.3e}")
+    # PROPS are the default mesh's values, the FMU runs maxh 0.06: measured 1.9e-6 relative
+    # (bound 2x, was 1e-5)
+    assert m == pytest.approx(PROPS.mass, rel=4e-6) and g == 9.81
 
 
 def test_fmu_loop_torque_replayed_into_rigid_ode(fmu_run):
@@ -166,10 +169,13 @@ def test_fmu_loop_torque_replayed_into_rigid_ode(fmu_run):
     assert len(fem) == 61 and np.all(fem["Mz"][0::2][:30] == fem["Mz"][1::2][:30])
     props = RigidProperties(*res["props"])
     th, _ = simulate(props, 0.0, 0.0, fem["Mz"][:-1], fem["time"])
-    # the plant in the loop is right: the rigid ODE under the recorded torque follows the FEM θ
-    # (the rigid ODE agrees with the FEM to ~1e-5 rad; 1e-3 is the acceptance bound)
-    assert np.abs(th - fem["theta"]).max() < 1e-3
-    assert np.abs(rigid["theta"] - fem["theta"]).max() < 1e-3
+    # the plant in the loop is right: the rigid ODE under the recorded torque follows the FEM θ.
+    # 1e-3 rad is the acceptance bound; measured 1.3e-6 rad (replay) and 3.1e-7 rad (FEM loop vs
+    # rigid loop), deterministic elastic + time error: bounds 2x the measured values
+    print(f"replay {np.abs(th - fem['theta']).max():.3e}, "
+          f"FEM − rigid loop {np.abs(rigid['theta'] - fem['theta']).max():.3e}")
+    assert np.abs(th - fem["theta"]).max() < 2.6e-6
+    assert np.abs(rigid["theta"] - fem["theta"]).max() < 6.2e-7
     assert np.abs(fem["Mz"]).max() <= 3 * props.mass * props.g * props.l_com
 
 

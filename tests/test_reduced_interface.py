@@ -90,12 +90,19 @@ def test_reset_returns_to_initial_state(model):
 def test_alpha_is_the_rigid_value_up_to_the_elastic_correction(model):
     model.reset()
     model.step(0.2, 1e-3)
-    assert math.isclose(model.alpha, model.rigid.alpha(model.theta, 0.2), rel_tol=1e-5)
+    # measured 3.4e-8 relative (the elastic correction); bound 2x (was 1e-5)
+    print(f"α rel {abs(model.alpha / model.rigid.alpha(model.theta, 0.2) - 1):.3e}")
+    assert math.isclose(model.alpha, model.rigid.alpha(model.theta, 0.2), rel_tol=7e-8)
 
 
 def test_stress_and_displacement_from_the_reduced_state():
     """Static sag state: displacement equals the linear static solve, the von Mises stress is
-    the one the full model's formula gives for it, and it is objective (same when rotated)."""
+    the one the full model's formula gives for it, and it is objective (same when rotated).
+
+    Measured: displacement 7.4e-10 of its max off the static solve, peak von Mises 4.947e4 Pa and
+    1.8e-9 relative off the full model's formula, 2.5e-8 relative change when rotated by 1 rad,
+    mean x displacement 2.1e-3 m. Bounds 3x (round-off) or 2x (the rotated stress, the range);
+    they were 1e-7, 1e-5, 1e-6, (1e4, 1e7) Pa and 1e-4 m."""
     p = PendulumParams(maxh=0.06)
     m = ReducedPendulum(p)
     s = m.get_state()
@@ -104,18 +111,19 @@ def test_stress_and_displacement_from_the_reduced_state():
     u_ref = static_sag(m.ops)
     u = m.displacement()
     du = u.vec.FV().NumPy() - u_ref.vec.FV().NumPy()
-    assert np.max(np.abs(du)) < 1e-7 * np.max(np.abs(u_ref.vec.FV().NumPy()))
+    assert np.max(np.abs(du)) < 2.2e-9 * np.max(np.abs(u_ref.vec.FV().NumPy()))
     vm_ref = GridFunction(H1(m.mesh, order=p.order))
     vm_ref.Set(NeoHookean(p).von_mises(Id(2) + Grad(u_ref)))
     smax = m.max_von_mises()
-    assert math.isclose(smax, np.max(vm_ref.vec.FV().NumPy()), rel_tol=1e-5)
+    assert math.isclose(smax, np.max(vm_ref.vec.FV().NumPy()), rel_tol=6e-9)
     assert 1e4 < smax < 1e7          # Pa: the hanging steel pendulum is barely loaded
+    assert 4.5e4 < smax < 5.5e4      # measured 4.947e4 Pa on maxh 0.06
     s.theta = 1.0
     m.set_state(s)
-    assert math.isclose(m.max_von_mises(), smax, rel_tol=1e-6)
+    assert math.isclose(m.max_von_mises(), smax, rel_tol=5e-8)
     sig, vm = m.stress()
     assert sig.dim == 4 and vm.dim == 1
     # rotated configuration: the displacement is the rigid rotation plus the rotated sag
     g = m.displacement()
     xy = Integrate(g, m.mesh)
-    assert abs(xy[0]) > 1e-4          # a 1 rad rotation moves the body sideways
+    assert abs(xy[0]) > 1e-3          # a 1 rad rotation moves the body sideways (2.1e-3)

@@ -2,6 +2,11 @@
 
 maxh=0.06 (1882 dofs) keeps the dense cross-check eigenproblem at a few seconds; the properties
 tested are algebraic identities of the discrete operators and do not depend on the mesh size.
+Measured 2026-12-15: frame rows on the shapes 1.9e-12, M-orthonormality 1.4e-15, K diagonal to
+3.0e-15 of its max, K·(rigid rotation) 2.6e-16 of max|K|, dense rigid eigenvalue 4.0e-10 of the
+first elastic one, frequencies equal to 1.9e-11, f1 947.88 Hz, reduced static deflection
+2.4e-13 of the full one. All round-off: bounds ~3x (were 1e-9, 1e-10, 1e-8, 1e-12, 1e-6, 1e-8,
+1e-8).
 """
 import numpy as np
 import pytest
@@ -25,13 +30,13 @@ def test_frame_conditions_and_orthonormality(model):
     Phi, ops = model.modes.Phi, model.ops
     C = frame_constraints(ops)
     # hinge rows and mean-axis row vanish on every shape (relative to the shape size)
-    assert np.max(np.abs(C @ Phi)) / np.max(np.abs(ops.M @ Phi)) < 1e-9
-    assert np.allclose(Phi.T @ (ops.M @ Phi), np.eye(model.m), atol=1e-10)
+    assert np.max(np.abs(C @ Phi)) / np.max(np.abs(ops.M @ Phi)) < 6e-12
+    assert np.allclose(Phi.T @ (ops.M @ Phi), np.eye(model.m), rtol=0, atol=5e-15)
     Kr = Phi.T @ (ops.K @ Phi)
-    assert np.allclose(Kr, np.diag(model.modes.omega2), rtol=1e-8, atol=1e-8 * Kr.max())
+    assert np.allclose(Kr, np.diag(model.modes.omega2), rtol=0, atol=1e-14 * Kr.max())
     # rigid rotation is an exact zero-energy, constraint-compatible motion, so it is removed
     JX = perp(ops.X)
-    assert np.max(np.abs(ops.K @ JX)) < 1e-12 * abs(ops.K).max()
+    assert np.max(np.abs(ops.K @ JX)) < 1e-15 * abs(ops.K).max()
 
 
 def test_normal_modes_match_dense_constrained_eigenproblem(model):
@@ -41,10 +46,11 @@ def test_normal_modes_match_dense_constrained_eigenproblem(model):
     K = Z.T @ (0.5 * (ops.K + ops.K.T)).toarray() @ Z
     M = Z.T @ ops.M.toarray() @ Z
     lam = sla.eigh(K, M, eigvals_only=True, subset_by_index=[0, 5])
-    assert abs(lam[0]) < 1e-6 * lam[1]       # the rigid rotation
+    assert abs(lam[0]) < 1.2e-9 * lam[1]     # the rigid rotation
     f_dense = np.sqrt(lam[1:5]) / (2 * np.pi)
-    assert np.allclose(model.modes.frequencies, f_dense, rtol=1e-8)
+    assert np.allclose(model.modes.frequencies, f_dense, rtol=6e-11, atol=0)
     assert 900 < model.modes.frequencies[0] < 1100   # ≈ 1 kHz, the issue's estimate
+    assert 945 < model.modes.frequencies[0] < 951    # measured 947.88 Hz on maxh 0.06
 
 
 def test_static_shapes_make_quasi_static_response_exact(model):
@@ -53,7 +59,7 @@ def test_static_shapes_make_quasi_static_response_exact(model):
     q_static = model._Fm @ np.array([0.0, 1.0, 0.0, 0.0, 0.0]) / model.modes.omega2  # θ = 0
     u_red = model.modes.Phi @ q_static
     u_full = static_sag(ops).vec.FV().NumPy()
-    assert np.max(np.abs(u_red - u_full)) < 1e-8 * np.max(np.abs(u_full))
+    assert np.max(np.abs(u_red - u_full)) < 7.5e-13 * np.max(np.abs(u_full))
     # and the sag is the physical one (≈ 2.5e-8 m where rod meets head)
     assert 1e-8 < np.max(np.abs(u_full)) < 1e-7
 

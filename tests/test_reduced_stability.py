@@ -1,8 +1,16 @@
 """Long runs of the reduced model: the stress cases, energy and angular momentum drift.
 
 These are cheap (≈ 30 µs per step), so the issue's 100 rad/s spin for 100 revolutions runs in
-the default suite. Energy drift bound of the issue: 0.1 %; measured ≲ 1e-9 relative.
+the default suite. Energy drift bound of the issue: 0.1 %. Measured 2026-12-15 (and identical at
+0ff86a8, before the refactor), not the ≲ 1e-9 this docstring used to quote: the 100 rad/s spin
+drifts by 1.7e-4 of E at dt 1e-3 (a step near the first mode's period, 1.06 ms) and 6.5e-6 /
+6.9e-6 at dt 1e-2 (without / with gravity); its elastic displacement at the end is
+1.1e-6 … 1.1e-5 m; released from horizontal, |ΔE| ≤ 3.6e-9 of m g ℓ at every dt; the resonant
+steps keep the balance to 3.6e-9 and the displacement at 5.6e-8 m; the driven run to 2.7e-11.
+Bounds: 2x the deterministic drifts, 3x the round-off-level balances.
 """
+
+SPIN_DRIFT = {1e-3: 3.4e-4, 1e-2: 1.4e-5}   # measured 1.7e-4, 6.9e-6 (was 1e-3 for both)
 import math
 
 import numpy as np
@@ -30,11 +38,14 @@ def test_spin_100_rad_s_for_100_revolutions(gravity, dt):
             emax = max(emax, abs(m.energy()["total"] - E0))
     assert k * dt < 6.5
     drift = max(emax, abs(m.energy()["total"] - E0)) / abs(E0)
-    assert drift <= 1e-3
+    print(f"gravity {gravity}, dt {dt}: drift {drift:.3e}, "
+          f"max |u| {np.max(np.abs(m.elastic_displacement())):.3e}")
+    assert drift <= 1e-3 and drift <= SPIN_DRIFT[dt]
     if not gravity:
         assert abs(m.angular_momentum() - L0) <= 1e-12 * abs(L0)   # no torque: exact
     # the centrifugal stretch is bounded and of the expected size (≈ ω² ℓ / g × gravity sag)
-    assert 0.0 < np.max(np.abs(m.elastic_displacement())) < 1e-4
+    # measured 1.1e-6 … 1.1e-5 m over the four cases (was < 1e-4)
+    assert 0.0 < np.max(np.abs(m.elastic_displacement())) < 2.2e-5
 
 
 @pytest.mark.parametrize("dt", [1e-4, 1e-3, 1e-2, 0.1])
@@ -45,7 +56,8 @@ def test_release_from_horizontal_10_s(dt):
     for _ in range(int(round(10.0 / dt))):
         m.step(0.0, dt)
         assert abs(m.theta) <= math.pi / 2 + 1e-6   # cannot swing higher than released
-    assert abs(m.energy()["total"] - E0) <= 1e-3 * scale
+    # measured 8.4e-10, 3.6e-9, 9.2e-10, 3.2e-9 of m g ℓ at dt 1e-4 … 0.1 (was 1e-3)
+    assert abs(m.energy()["total"] - E0) <= 1.1e-8 * scale
 
 
 def test_steps_resonant_with_the_stiff_modes_stay_bounded():
@@ -57,8 +69,9 @@ def test_steps_resonant_with_the_stiff_modes_stay_bounded():
         b0 = _balance(m)
         for _ in range(int(2.0 / h)):
             m.step(0.1, h)
-        assert abs(_balance(m) - b0) <= 1e-6 * abs(b0)
-        assert np.max(np.abs(m.elastic_displacement())) < 1e-6
+        # measured ≤ 3.6e-9 and ≤ 5.6e-8 m over the three steps (were 1e-6 and 1e-6 m)
+        assert abs(_balance(m) - b0) <= 1.1e-8 * abs(b0)
+        assert np.max(np.abs(m.elastic_displacement())) < 1.1e-7
 
 
 def test_energy_balance_with_drive_torque():
@@ -66,5 +79,5 @@ def test_energy_balance_with_drive_torque():
     b0 = _balance(m)
     for k in range(2000):
         m.step(0.3 * math.sin(2 * math.pi * k * 1e-3), 1e-3)
-    assert abs(_balance(m) - b0) <= 1e-8 * abs(b0)
+    assert abs(_balance(m) - b0) <= 8e-11 * abs(b0)  # measured 2.7e-11 (was 1e-8)
     assert m.energy()["work"] != 0.0

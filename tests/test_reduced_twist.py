@@ -3,7 +3,10 @@ torque step and the first natural frequency, both resolved in time (dt = 2e-5 s,
 period of the ≈ 950 Hz first mode, where the energy–momentum scheme's period error is ≈ 0.1 %).
 
 maxh=0.06 keeps 300 full steps at ≈ 2 s; both models use the same mesh, so the comparison is of
-the models, not of the mesh. Measured: mean twist agrees to 0.05 %, frequency (946.6 Hz full, 947.9 Hz modes) to 0.14 %.
+the models, not of the mesh. Measured 2026-12-15: mean twist −2.58e-7 rad, reduced vs full
+0.12 % (mean), 0.79 % (peak to peak), 7.5 % of the peak to peak (pointwise); frequency 946.56 Hz
+full, 944.61 Hz reduced, 947.88 Hz modes: 0.14 % and 0.21 %. Deterministic: bounds 2x (the
+pointwise bound 0.1 is kept, 1.3x); they were 5 % each.
 """
 import numpy as np
 import pytest
@@ -35,9 +38,9 @@ def histories():
 def test_twist_under_torque_step_matches_full(histories):
     red, t, tw_full, tw_red = histories
     assert tw_full.mean() < -1e-7                      # a real, resolved elastic twist
-    assert abs(tw_red.mean() - tw_full.mean()) <= 0.05 * abs(tw_full.mean())
+    assert abs(tw_red.mean() - tw_full.mean()) <= 2.5e-3 * abs(tw_full.mean())
     amp_full = np.ptp(tw_full)
-    assert abs(np.ptp(tw_red) - amp_full) <= 0.05 * amp_full
+    assert abs(np.ptp(tw_red) - amp_full) <= 1.6e-2 * amp_full
     assert np.max(np.abs(tw_red - tw_full)) <= 0.1 * amp_full
 
 
@@ -45,5 +48,5 @@ def test_first_natural_frequency_matches_full(histories):
     red, t, tw_full, tw_red = histories
     f_modes = red.modes.frequencies[0]
     f_full, f_red = frequency(t, tw_full), frequency(t, tw_red)
-    assert abs(f_full - f_modes) <= 0.05 * f_modes       # measured 0.14 %
-    assert abs(f_red - f_full) <= 0.05 * f_full
+    assert abs(f_full - f_modes) <= 2.8e-3 * f_modes     # measured 0.14 %
+    assert abs(f_red - f_full) <= 4.1e-3 * f_full        # measured 0.21 %

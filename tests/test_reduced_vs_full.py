@@ -2,11 +2,16 @@
 
 Both models share one maxh=0.06 mesh: the comparison is model against model on identical
 operators, which the mesh size does not change (benchmarks/reduced_vs_full.py repeats it on the
-default mesh). Horizons are 0.5 s to keep the full runs short. Measured (maxh 0.06, full with
-suzuki4): |θ_red − θ_full| ≤ 3.3e-7 rad at dt 0.01, of which 3.3e-7 is the full model's own
-time error (its dt 0.01 vs 0.005 difference); the elastic correction θ_full − θ_rigid is
-1.5e-7 … 1.3e-6 rad and the reduced model reproduces it.
+default mesh). Horizons are 0.5 s to keep the full runs short. Measured 2026-12-15 (maxh 0.06,
+full with suzuki4, dt 0.01): max |θ_red − θ_full| 4.1e-8 (sine_gravity), 1.9e-7 (swing), 1.3e-9
+(torque), 3.6e-8 rad (torque_gravity); max |ω_red − ω_full|
+4.3e-7, 1.8e-6, 1.2e-8, 4.0e-7 rad/s; the reduced model's departure from the rigid ODE is 0.74 …
+0.98 of the full model's. Deterministic: bounds 2x per scene (were 1e-6 rad and 1e-5 rad/s for
+all; the issue asks 1e-5 rad), the lower ratio 0.5 (was 0.3).
 """
+
+THETA_BOUND = {"sine_gravity": 8e-8, "swing": 3.8e-7, "torque": 2.6e-9, "torque_gravity": 7.2e-8}
+OMEGA_BOUND = {"sine_gravity": 8.6e-7, "swing": 3.7e-6, "torque": 2.4e-8, "torque_gravity": 8e-7}
 import numpy as np
 import pytest
 
@@ -30,8 +35,11 @@ def test_reduced_agrees_with_full_and_rigid(name):
     err = np.max(np.abs(th_red - th_full))
     corr_full = np.max(np.abs(th_full - th_rig))
     corr_red = np.max(np.abs(th_red - th_rig))
-    assert err <= 1e-6                       # issue: ≤ 1e-5 rad
-    assert np.max(np.abs(om_red - om_full)) <= 1e-5
+    print(f"{name}: |Δθ| {err:.3e}, |Δω| {np.max(np.abs(om_red - om_full)):.3e}, "
+          f"corr_red / corr_full {corr_red / corr_full:.3f}")
+    assert err <= 1e-5                       # issue: ≤ 1e-5 rad
+    assert err <= THETA_BOUND[name]
+    assert np.max(np.abs(om_red - om_full)) <= OMEGA_BOUND[name]
     # the reduced model departs from the rigid ODE by the elastic correction, not more
     assert corr_red <= corr_full + err
-    assert corr_red >= 0.3 * corr_full
+    assert corr_red >= 0.5 * corr_full

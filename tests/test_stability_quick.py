@@ -6,6 +6,11 @@ conservation and Newton robustness are properties of the time scheme, and the co
 the same material and the same rigid-body motion (work_precision shows θ is mesh-insensitive to
 ~1e-6 rad; the full suite runs the swing, spin-up, torque-step and communication-step cases on
 the default mesh, see docs/benchmarks.md). Each case costs 1–5 s.
+
+The suite's own bounds (ENERGY_TOL 1e-4, MOMENTUM_TOL 1e-6, theta_rigid_tol 1e-3 … 1e-2) are
+requirement limits; on top of them each test bounds what was measured here (2026-12-15, maxh
+0.06): energy and angular-momentum drifts (Newton error) at 3x, θ errors against the rigid ODE
+(deterministic) at 2x. The numbers are in each test.
 """
 import math
 
@@ -21,6 +26,8 @@ def _run(name, **override):
     c = dict(CASES[name], maxh=COARSE, **override)
     r = stability.run_case(c)
     ok, why = stability.verdict(c, r)
+    print(name, {k: r[k] for k in ("energy_drift_rel", "L_drift_rel", "max_theta_err_rigid")
+                 if k in r})
     return c, r, ok, why
 
 
@@ -30,6 +37,9 @@ def test_swing_from_horizontal_survives_where_tutorial_fails():
     assert ok, why
     assert r["newton_failures"] == 0 and r["t_sim"] == pytest.approx(3.0)
     assert r["max_abs_theta"] <= math.pi / 2 + 1e-3
+    # measured: energy drift 3.7e-9, |θ − θ_rigid| 2.95e-5 rad over the 3 s
+    assert r["energy_drift_rel"] <= 1.1e-8
+    assert r["max_theta_err_rigid"] <= 6e-5
 
 
 @pytest.mark.parametrize("name,t_end", [("spin20", 1.0), ("spin100_dtmax", 1.0)])
@@ -39,6 +49,9 @@ def test_free_spin_conserves_energy_and_momentum(name, t_end):
     assert ok, why
     assert r["L_drift_rel"] <= stability.MOMENTUM_TOL
     assert r["energy_drift_rel"] <= stability.ENERGY_TOL
+    # measured over 1 s: spin20 L 8.2e-10, E 1.6e-9; spin100_dtmax L 3.0e-8, E 6.4e-8
+    L_bound, E_bound = {"spin20": (2.5e-9, 5e-9), "spin100_dtmax": (9e-8, 2e-7)}[name]
+    assert r["L_drift_rel"] <= L_bound and r["energy_drift_rel"] <= E_bound
 
 
 def test_torque_steps_energy_balance():
@@ -48,8 +61,11 @@ def test_torque_steps_energy_balance():
     c, r, ok, why = _run("torque_steps10_dt0.01", t_end=0.6)
     assert ok, why
     assert r["max_theta_err_rigid"] <= c["theta_rigid_tol"]
+    # measured 6.5e-5 rad and an energy balance of 5.0e-7 (dt_max 0.01), 5.8e-7 (0.04)
+    assert r["max_theta_err_rigid"] <= 1.3e-4 and r["energy_drift_rel"] <= 1.5e-6
     c, r, ok, why = _run("torque_steps10", t_end=0.6)
     assert r["newton_failures"] == 0 and r["energy_drift_rel"] <= stability.ENERGY_TOL
+    assert r["energy_drift_rel"] <= 1.8e-6
 
 
 @pytest.mark.parametrize("H,t_end", [(1e-4, 0.01), (0.1, 1.0)])
@@ -57,3 +73,5 @@ def test_communication_step_extremes(H, t_end):
     c, r, ok, why = _run(f"comm_H{H:g}", t_end=t_end)
     assert ok, why
     assert r["max_theta_err_rigid"] <= 1e-4
+    # measured |θ − θ_rigid| 7.6e-12 rad (H 1e-4, 0.01 s) and 3.2e-6 rad (H 0.1, 1 s)
+    assert r["max_theta_err_rigid"] <= {1e-4: 1.6e-11, 0.1: 6.5e-6}[H]
