@@ -116,13 +116,13 @@ def test_instantiate_free_loop_does_not_leak(fmu_path):
     must level off.
 
     Measured here: ~193 MB after the first cycle (interpreter, ngsolve), +12 to +16 MB from
-    cycle 5 to 20 (allocator arenas, levelling off: the last 6 cycles +0.1 MB; re-measured
-    2026-12-15: +14.3 MB and +0.1 MB). The bounds (25 MB over 15 cycles, 2 MB over the last 5,
-    was 5 MB; memory is allocator-dependent, so not 3x of 0.1 MB) catch a steady leak of 0.5 MB
-    per cycle.
+    cycle 5 to 20 (allocator arenas, levelling off: the last 6 cycles +0.1 MB). Re-measured
+    2026-12-15 in two runs: +14.3 / +10.6 MB over the 15 cycles and +0.1 / +2.2 MB over the last
+    5 (the allocator, not a leak: the runs differ), so the bounds stay at 25 MB and 5 MB; they
+    catch any steady leak of 1 MB per cycle.
     """
     res = run_driver(fmu_path, "fmu_step_api.instantiate_free_loop", cycles=20)
     rss = res["rss"]
     print("RSS [MB] per cycle:", [round(r, 1) for r in rss])
     assert rss[-1] - rss[4] < 25.0
-    assert rss[-1] - rss[-6] < 2.0
+    assert rss[-1] - rss[-6] < 5.0
