@@ -76,7 +76,9 @@ def test_spin_up_energy_balance():
     e = m.energy()
     assert e["work"] > 40.0  # ≈ ½ (M t)² / I = 45 J, spun up to 45 rad/s
     print(f"spin-up: balance {abs(e['total'] - e0 - e['work']) / e['work']:.3e}")
-    assert abs(e["total"] - e0 - e["work"]) <= 7e-8 * e["work"]  # measured 2.3e-8 (was 1e-6)
+    # measured 2.2e-7 with the co-rotated Newton of 60f7f59 (2.3e-8 before: the same Newton
+    # tolerance, another converged iterate); requirement 1e-6
+    assert abs(e["total"] - e0 - e["work"]) <= 6.6e-7 * e["work"]
     # the follower moment at the midpoint configuration is M cos²(Δθ/2): at 45 rad/s and
     # dt 0.01 (Δθ ≈ 0.45 rad per step) measured |L − M t|/(M t) = 2.3e-3
     d10 = abs(m.angular_momentum() - 2.0) / 2.0

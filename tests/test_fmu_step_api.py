@@ -4,6 +4,8 @@ All runs use maxh=0.06: the rigid reference is integrated over the same mesh (m,
 discretized body), so the comparison checks the FMU's dynamics and plumbing, not the mesh
 convergence of the core model, and the coarse mesh keeps each step at a few milliseconds.
 """
+import statistics
+
 import numpy as np
 import pytest
 
@@ -112,17 +114,17 @@ def test_two_instances_in_one_process_are_independent(fmu_path, fidelity):
 
 
 def test_instantiate_free_loop_does_not_leak(fmu_path):
-    """20 instantiate/initialize/step/free cycles over the three fidelities; resident memory
+    """30 instantiate/initialize/step/free cycles over the three fidelities; resident memory
     must level off.
 
-    Measured here: ~193 MB after the first cycle (interpreter, ngsolve), +12 to +16 MB from
-    cycle 5 to 20 (allocator arenas, levelling off: the last 6 cycles +0.1 MB). Re-measured
-    2026-12-15 in two runs: +14.3 / +10.6 MB over the 15 cycles and +0.1 / +2.2 MB over the last
-    5 (the allocator, not a leak: the runs differ), so the bounds stay at 25 MB and 5 MB; they
-    catch any steady leak of 1 MB per cycle.
+    Measured here: ~194 MB after the first cycle (interpreter, ngsolve), +12 to +16 MB up to
+    cycle 10 (allocator arenas), then level within single jumps of up to 8.7 MB that come and go
+    (the allocator, not a leak: runs differ). The medians of cycles 5–9 and of the last 5 are
+    compared, which single jumps do not move: measured +0.2 to +3.5 MB; a steady leak of
+    1 MB per cycle would add 20 MB.
     """
-    res = run_driver(fmu_path, "fmu_step_api.instantiate_free_loop", cycles=20)
+    res = run_driver(fmu_path, "fmu_step_api.instantiate_free_loop", cycles=30)
     rss = res["rss"]
     print("RSS [MB] per cycle:", [round(r, 1) for r in rss])
     assert rss[-1] - rss[4] < 25.0
-    assert rss[-1] - rss[-6] < 5.0
+    assert statistics.median(rss[-5:]) - statistics.median(rss[5:10]) < 10.0

@@ -1,0 +1,47 @@
+"""Drivers of tests/test_fmu_auto.py: fidelity auto's hand-over seen through fmpy."""
+import base64
+
+from fmu_instance import Instance
+
+PARAMS = dict(maxh=0.06, E=1e7, gravity=False)   # soft: the reduced model's limit ≈ 8 rad/s
+H, N = 0.01, 70                                   # 0.7 s of +0.5 N m: passes the limit at 0.58 s
+
+
+def _run(inst, k0, n):
+    out = []
+    for _ in range(k0, n):
+        assert inst.step(H, Mz=0.5) == 0, inst.log[-3:]
+        out.append(inst.get("theta", "omega", "tip_deflection") + [inst.get("fidelity_active")])
+    return out
+
+
+def hand_over(fmu, snapshots):
+    """Run auto and full side by side; serialize auto's state before the steps `snapshots`
+    and replay each into a new instance."""
+    auto = Instance(fmu, "auto")
+    assert auto.init(fidelity="auto", **PARAMS) == 0
+    states, traj = {}, []
+    for k in range(N):
+        if k in snapshots:
+            s = auto.fmu.getFMUstate()
+            states[k] = bytes(auto.fmu.serializeFMUstate(s))
+            auto.fmu.freeFMUstate(s)
+        traj += _run(auto, k, k + 1)
+    log = [m for s, m in auto.log]
+    auto.free()
+    full = Instance(fmu, "full")
+    assert full.init(fidelity="full", **PARAMS) == 0
+    ref = _run(full, 0, N)
+    full.free()
+    replays = {}
+    for k, data in states.items():
+        inst = Instance(fmu, f"replay{k}")
+        assert inst.init(fidelity="auto", **PARAMS) == 0
+        s = inst.fmu.deSerializeFMUstate(data)
+        inst.fmu.setFMUstate(s)
+        inst.fmu.freeFMUstate(s)
+        inst.t = k * H
+        replays[str(k)] = _run(inst, k, N)
+        inst.free()
+    return {"traj": traj, "ref": ref, "log": log, "replays": replays,
+            "bytes": {str(k): len(base64.b64encode(v)) for k, v in states.items()}}
