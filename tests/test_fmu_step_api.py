@@ -117,14 +117,13 @@ def test_instantiate_free_loop_does_not_leak(fmu_path):
     """30 instantiate/initialize/step/free cycles over the three fidelities; resident memory
     must level off.
 
-    Measured here: ~194 MB after the first cycle (interpreter, ngsolve), +12 to +16 MB up to
-    cycle 10 (allocator arenas), then level within single jumps of up to 8.7 MB that come and go
-    (the allocator, not a leak: runs differ). The medians of cycles 5–9 and of the last 5 are
-    compared, which single jumps do not move: measured +0.2 to +3.5 MB; a steady leak of
-    1 MB per cycle would add 20 MB.
+    Measured here: ~194 MB after the first cycle (interpreter, ngsolve), +12 to +18 MB by cycle
+    10–20 (allocator arenas; when differs between runs), then level within single jumps of up to
+    8.7 MB that come and go. The medians of the two last windows of 5 cycles are compared, which
+    single jumps do not move: measured −1.3 to +0.3 MB; a steady leak of 1 MB per cycle adds 5.
     """
     res = run_driver(fmu_path, "fmu_step_api.instantiate_free_loop", cycles=30)
     rss = res["rss"]
     print("RSS [MB] per cycle:", [round(r, 1) for r in rss])
     assert rss[-1] - rss[4] < 25.0
-    assert statistics.median(rss[-5:]) - statistics.median(rss[5:10]) < 10.0
+    assert statistics.median(rss[-5:]) - statistics.median(rss[-10:-5]) < 3.0
