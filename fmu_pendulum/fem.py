@@ -75,7 +75,8 @@ class SolverOptions:
     tol_u: float | None = None  # Newton stops when max |Δu| < tol_u [m]; None: TOL_REL times
                                 # the body's static deflection (beam.py), at least TOL_FLOOR
     max_iter: int = 25          # iterations per attempt
-    refresh_rate: float = 0.3     # quasi-Newton contraction above this refreshes the tangent
+    refresh_rate: float = 0.8   # contraction above this refreshes the tangent: a refresh
+                                # costs ~30 iterations, so only a stalling iteration pays it
     slow_rate: float = 0.3      # contraction above this with a fresh tangent: full Newton
     max_halvings: int = 6       # a failing step is split into at most 2**max_halvings sub-steps
     dtheta_max: float = DTHETA_MAX  # largest rotation per internal step of advance() [rad]

@@ -1,0 +1,165 @@
+"""Full model on flexible bodies: cost per simulated second against the steel default, and accuracy.
+
+    python benchmarks/flex_cost.py            # every scene, ~15-30 min on 2 shared cores
+    python benchmarks/flex_cost.py --quick    # steel, soft and slender_2mm, no references
+    python benchmarks/flex_cost.py --only soft,soft_torque
+
+Scenes (pendulum_lab.flex_scenes): the steel default and the flexible bodies of issue 10, each
+released from θ0 = π/2 under gravity, a torque-driven variant (±2 N m square wave at 1 Hz from
+rest) and a closed-loop hold at π/2 (gravity feed-forward + PD, `hold_law`); all at H = 0.01 s.
+Per scene, in fresh subprocesses of one invocation:
+
+* the full model at the FMU's defaults (scheme auto, dt_max 0.04, the default mesh of the body):
+  wall and CPU seconds per simulated second, Newton iterations per stage, tangent refreshes and
+  full-Newton fallbacks per simulated second, dofs, peak RSS;
+* the converged reference: the same scene on the twice-finer mesh (maxh / 2) with internal
+  steps of 0.0025 s (yoshida4); max |θ − θ_ref| and the tip deflection's deviation against its
+  peak;
+* the ratio of each scene's wall per simulated second to the steel default's of the same run,
+  and the steel closed loop (the main job's PID at H = 0.01) against the tutorial's scheme.
+
+Results: benchmarks/results/flex_cost.{csv,md} with machine and settings in the header.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worker,  # noqa: E402
+                    source_hash, write_csv)
+from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
+
+REF_DT = 0.0025
+
+
+def worker(c: dict) -> dict:
+    """One run of scene c["scene"] with c["kind"] in ("default", "reference", "tutorial")."""
+    from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
+    from pendulum_lab.tutorial_scheme import TutorialPendulum
+    over, theta0, torque, t_end = SCENES[c["scene"]]
+    p = PendulumParams(**over)
+    if c["kind"] == "reference":
+        p = p.with_(maxh=p.maxh / 2)
+    t0 = time.perf_counter()
+    if c["kind"] == "tutorial":
+        m = TutorialPendulum(p, theta0)
+    else:
+        opt = SolverOptions(scheme="yoshida4" if c["kind"] == "reference" else "auto")
+        m = FullPendulum(p, theta0, options=opt)
+    setup = time.perf_counter() - t0
+    dt_max = REF_DT if c["kind"] == "reference" else 0.04
+    law = hold_law(m.rigid) if torque == "hold" else (lambda th, om, t: torque(t))
+    n = int(round(t_end / H))
+    th, tip = [m.theta], [0.0 if c["kind"] == "tutorial" else m.tip_deflection()]
+    wall, cpu = time.perf_counter(), time.process_time()
+    for k in range(n):
+        Mz = law(m.theta, m.omega, k * H)
+        if c["kind"] == "tutorial":
+            for _ in range(max(1, math.ceil(H / 0.01 - 1e-9))):
+                m.step(Mz, H)
+        else:
+            m.advance(Mz, H, dt_max)
+        th.append(m.theta)
+        tip.append(0.0 if c["kind"] == "tutorial" else m.tip_deflection())
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    st = dict(m.stats)
+    stages = st.get("steps", 0) * (3 if c["kind"] != "tutorial" else 1)
+    return {"theta": th, "tip": tip, "setup_s": setup, "wall_per_sim_s": wall / t_end,
+            "cpu_per_sim_s": cpu / t_end, "ndof": int(getattr(m, "ndof", 0)), "stats": st,
+            "newton_per_stage": st.get("newton_iterations", 0) / max(1, stages),
+            "refreshes_per_sim_s": st.get("tangent_refreshes", 0) / t_end,
+            "full_newton_per_sim_s": st.get("full_newton_steps", 0) / t_end,
+            "rejections": st.get("rejections", 0), "peak_rss_mb": peak_rss_mb(),
+            "source_hash": source_hash()}
+
+
+def configurations(quick: bool, only: str | None):
+    names = list(SCENES)
+    if quick:
+        names = ["steel", "soft", "slender_2mm"]
+    if only:
+        names = [n for n in names if n in only.split(",")] or names[:0]
+    cfgs = [dict(scene=n, kind="default") for n in names]
+    if not quick:
+        cfgs += [dict(scene=n, kind="reference") for n in names]
+    if "steel_hold" in SCENES and (not only or "steel_hold" in only):
+        cfgs.append(dict(scene="steel_hold", kind="tutorial"))
+    return cfgs
+
+
+def analyse(results):
+    base = results.get(("steel", "default"), {}).get("wall_per_sim_s")
+    rows = []
+    for (scene, kind), r in results.items():
+        if kind != "default":
+            continue
+        row = {"scene": scene, **{k: r[k] for k in ("ndof", "setup_s", "wall_per_sim_s",
+                                                    "cpu_per_sim_s", "newton_per_stage",
+                                                    "refreshes_per_sim_s", "full_newton_per_sim_s",
+                                                    "rejections", "peak_rss_mb")}}
+        row["wall_over_steel"] = r["wall_per_sim_s"] / base if base else math.nan
+        ref = results.get((scene, "reference"))
+        if ref is not None:
+            a, b = np.array(r["theta"]), np.array(ref["theta"])
+            row["theta_err_vs_converged"] = float(np.max(np.abs(a - b)))
+            ta, tb = np.array(r["tip"]), np.array(ref["tip"])
+            peak = float(np.max(np.abs(tb)))
+            row["tip_peak_m"] = peak
+            row["tip_err_of_peak"] = float(np.max(np.abs(ta - tb))) / peak if peak > 0 else math.nan
+        tut = results.get((scene, "tutorial"))
+        if tut is not None:
+            row["tutorial_over_this"] = tut["wall_per_sim_s"] / r["wall_per_sim_s"]
+        rows.append(row)
+    return rows
+
+
+def report(rows, info, total, quick):
+    header = dict(info, benchmark="python benchmarks/flex_cost.py" + (" --quick" if quick else ""),
+                  settings=f"H {H} s; default: scheme auto, dt_max 0.04, the body's default mesh; "
+                           f"reference: maxh/2, yoshida4, dt_max {REF_DT}",
+                  total_wall_s=total,
+                  model_source_hashes=",".join(sorted({r.get("source_hash", "?") for r in rows})))
+    write_csv(RESULTS / f"flex_cost{'_quick' if quick else ''}.csv", rows, header)
+    cols = ["scene", "ndof", "wall_per_sim_s", "wall_over_steel", "newton_per_stage",
+            "refreshes_per_sim_s", "full_newton_per_sim_s", "theta_err_vs_converged",
+            "tip_err_of_peak", "tutorial_over_this"]
+    md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        md.append("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |")
+    text = "\n".join(f"<!-- {k}: {v} -->" for k, v in header.items()) + "\n\n" + "\n".join(md)
+    (RESULTS / f"flex_cost{'_quick' if quick else ''}.md").write_text(text + "\n")
+    print("\n".join(md))
+
+
+def _fmt(v):
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="three scenes, no references")
+    ap.add_argument("--only", help="comma-separated scene names")
+    a = parse_or_work(ap, worker, argv)
+    if a is None:
+        return
+    info, t_start, results = machine_info(), time.perf_counter(), {}
+    for i, c in enumerate(configurations(a.quick, a.only)):
+        r = run_worker(Path(__file__), c)
+        results[(c["scene"], c["kind"])] = r
+        print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
+              f"{r['newton_per_stage']:.2f} it/stage, dofs {r['ndof']}", flush=True)
+    rows = analyse(results)
+    for r in rows:
+        r["source_hash"] = results[(r["scene"], "default")]["source_hash"]
+    report(rows, info, round(time.perf_counter() - t_start, 1), a.quick)
+
+
+if __name__ == "__main__":
+    main()
