@@ -45,7 +45,9 @@ PARAMETERS = {
     "follower": (Boolean, _P.follower, None, "torque applied as follower traction"),
     "g": (Real, _P.g, "m/s2", "gravitational acceleration"),
     "maxh": (Real, _P.maxh, "m", "global mesh size"),
-    "order": (Integer, _P.order, None, "polynomial order of the finite elements"),
+    "order": (Integer, _P.order, None, "polynomial order of the finite elements (1..4)"),
+    "max_dofs": (Integer, _P.max_dofs, None, "initialization refuses a mesh whose estimated "
+                 "number of unknowns is larger (estimated before meshing)"),
     "E": (Real, _P.E, "Pa", "Young's modulus"),
     "nu": (Real, _P.nu, None, "Poisson ratio, in (-1, 0.5)"),
     "rho": (Real, _P.rho, "kg/m3", "density"),
@@ -55,8 +57,8 @@ PARAMETERS = {
     "r_head": (Real, _P.r_head, "m", "outer radius of the head"),
     "l_center": (Real, _P.l_center, "m", "pivot to head centre"),
 }
-GEOMETRY_MATERIAL = ("gravity", "follower", "g", "maxh", "order", "E", "nu", "rho", "thickness",
-                     "r_rod", "r_hole", "r_head", "l_center")
+GEOMETRY_MATERIAL = ("gravity", "follower", "g", "maxh", "order", "max_dofs", "E", "nu", "rho",
+                     "thickness", "r_rod", "r_hole", "r_head", "l_center")
 # lazy outputs: computed on the first read after a state change, nothing otherwise
 LAZY = {
     "alpha": ("rad/s2", "angular acceleration at the held torque",

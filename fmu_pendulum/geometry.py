@@ -6,34 +6,46 @@ is the pivot at the origin, and the pendulum hangs downward (−y) at θ = 0.
 """
 from __future__ import annotations
 
-from netgen.occ import Axis, Circle, MoveTo, OCCGeometry, Y
+import math
+
+from netgen.occ import Axis, Circle, Glue, MoveTo, OCCGeometry, Y
 from ngsolve import Mesh
 
 from .params import PendulumParams
+from .sizing import MeshSizes, local_sizes
 
 HINGE = "rotation"
 MATERIAL = "pendulum"
 
 
-def make_mesh(p: PendulumParams) -> Mesh:
-    """Curved mesh of order ``p.order`` with the tutorial's local refinements, scaled by maxh.
+def make_mesh(p: PendulumParams, sizes: MeshSizes | None = None) -> Mesh:
+    """Curved mesh of order ``p.order`` with the local sizes of `sizing.local_sizes` [m].
 
-    The tutorial's local sizes (hinge edge r_rod/10, rod r_rod/2, head r_head/5, circles
-    r_head/20) are kept relative to the global maxh 0.03, so a coarser maxh coarsens everywhere
-    and a test can trade accuracy for time with one number.
+    The rod (the part outside the head's outer circle) and the head annulus are two faces glued
+    along the outer circle, so that each keeps its own size: the rod is resolved by its width
+    (a few isotropic elements across, hence a bounded aspect ratio, and at most maxh along it),
+    the hinge edge and the junction arc by a few segments, graded down at the re-entrant
+    corners of the junction, the head as in the tutorial. `sizes` overrides the
+    defaults (used by benchmarks/mesh_convergence.py); all sizes scale with maxh.
     """
     p.validate()
-    s = p.maxh / 0.03
+    h = sizes or local_sizes(p)
     bar = MoveTo(-p.r_rod, 0).Rectangle(2 * p.r_rod, p.l_center).Face()
     bar.edges.Min(Y).name = HINGE
-    bar.edges.Min(Y).maxh = s * p.r_rod / 10
-    bar.faces.maxh = s * p.r_rod / 2
+    bar.edges.Min(Y).maxh = h.hinge
     hole = Circle((0, p.l_center), p.r_hole).Face()
-    hole.edges.maxh = s * p.r_head / 20
-    circ = Circle((0, p.l_center), p.r_head).Face()
-    circ.edges.maxh = s * p.r_head / 20
-    circ.faces.maxh = s * p.r_head / 5
-    pendulum = (circ - hole) + bar - hole
+    disk = Circle((0, p.l_center), p.r_head).Face()
+    y_end = p.l_center - math.sqrt(p.r_head ** 2 - p.r_rod ** 2)  # rod corners on the circle
+    rod = bar - disk
+    rod.faces.maxh = h.rod
+    rod.edges.Max(Y).maxh = h.hinge           # the arc where the rod joins the head
+    for v in rod.vertices:
+        if v.p.y > y_end - 0.5 * h.corner:
+            v.maxh = h.corner                  # its two re-entrant corners
+    head = disk - hole
+    head.faces.maxh = h.head
+    head.edges.maxh = h.circles
+    pendulum = Glue([rod, head])
     # built pointing up, rotated so that it hangs down at θ = 0
     pendulum = pendulum.Rotate(Axis((0.0, 0, 0), (0, 0, 1)), 180)
     pendulum.faces.name = MATERIAL

@@ -2,12 +2,16 @@
 
 All values are SI. `PendulumParams.validate()` is the single place where a parameter set is
 checked; everything that builds a model calls it first, so a bad value fails with one clear
-`ValueError` before any mesh is generated.
+`ValueError` before any mesh is generated. That includes a problem too large to build: the dof
+count is estimated from the geometry and the local mesh sizes (sizing.py, within ~16 % of the
+real mesh, measured 0.84–1.05×) and refused above `max_dofs`; `order` is limited to 1..MAX_ORDER.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
+
+from .sizing import MAX_ORDER, estimate
 
 G_EARTH = 9.81  # [m/s^2], the tutorial's value
 
@@ -22,6 +26,7 @@ class PendulumParams:
     # mesh
     maxh: float = 0.03        # global element size [m]
     order: int = 2            # polynomial order of the displacement and of the curved geometry
+    max_dofs: int = 12_000    # refuse parameter sets whose estimated dof count is larger
     # material: compressible Neo-Hookean, plane stress
     E: float = 2.1e11         # Young's modulus [Pa]
     nu: float = 0.3           # Poisson ratio [-]
@@ -48,6 +53,11 @@ class PendulumParams:
             raise ValueError(f"parameter g must be >= 0, got {self.g!r}")
         if int(self.order) != self.order or self.order < 1:
             raise ValueError(f"parameter order must be an integer >= 1, got {self.order!r}")
+        if self.order > MAX_ORDER:
+            raise ValueError(f"parameter order must be <= {MAX_ORDER} (the range the tests "
+                             f"cover), got {self.order!r}")
+        if int(self.max_dofs) != self.max_dofs or self.max_dofs < 1:
+            raise ValueError(f"parameter max_dofs must be an integer >= 1, got {self.max_dofs!r}")
         if not -1.0 < self.nu < 0.5:
             raise ValueError(f"parameter nu must lie in (-1, 0.5), got {self.nu!r}")
         if not self.r_hole < self.r_head:
@@ -58,7 +68,17 @@ class PendulumParams:
             raise ValueError("geometry needs r_head < l_center (the head must not reach the pivot)")
         if self.maxh > self.l_center:
             raise ValueError(f"maxh {self.maxh!r} is larger than the pendulum")
+        self._check_size()
         return self
+
+    def _check_size(self):
+        """Refuse a problem larger than max_dofs, estimated before meshing (sizing.py)."""
+        est = estimate(self)
+        if est.dofs > self.max_dofs:
+            raise ValueError(
+                f"the mesh would have about {est.dofs:.3g} dofs ({est.elements:.3g} elements at "
+                f"maxh {self.maxh!r}, order {self.order!r}), more than max_dofs = "
+                f"{self.max_dofs!r}; increase maxh, lower order or raise max_dofs")
 
     def with_(self, **changes) -> "PendulumParams":
         return replace(self, **changes)

@@ -84,7 +84,10 @@ def test_reset_returns_to_initial_state(model):
     model.reset()
     assert (model.t, model.theta, model.omega) == (0.0, 0.5, 1.0)
     assert model.energy() == e0
-    assert math.isclose(model.angular_momentum(), model.rigid.inertia * 1.0, rel_tol=1e-12)
+    # the model's inertia (mass matrix) and rigid.inertia (Integrate) use different quadratures
+    # on the curved elements: measured 1.2e-12 relative on the rod-width mesh (issue 10, with
+    # its small corner elements), below 1e-12 on the tutorial's; 1e-11 leaves an 8x margin
+    assert math.isclose(model.angular_momentum(), model.rigid.inertia * 1.0, rel_tol=1e-11)
 
 
 def test_alpha_is_the_rigid_value_up_to_the_elastic_correction(model):

@@ -1,0 +1,208 @@
+"""Mesh convergence of the full model on the flexible scenes (issue 10).
+
+For each scene of benchmarks/flex_scenes.py (plus the steel default) and each candidate size
+setting (elements across the rod width, segments on the hinge edge and the junction arc, rod
+width / element size at the rod-head corners, all at maxh 0.03; see fmu_pendulum/sizing.py) the full
+model (FEMPendulum, yoshida4, advance(Mz, H = 0.01, dt_max) with a small fixed dt_max so that
+the time error is negligible) runs in a fresh subprocess, and θ(t) and the tip deflection are
+compared against the same setting on a twice-finer mesh (every size halved, i.e. maxh 0.015).
+
+Tip deflection [m]: the mass-weighted mean position of the head annulus (points at distance
+r_hole..r_head from the head centre), rotated back by the model's θ, minus its reference
+position; its component perpendicular to the body axis.
+
+    python benchmarks/mesh_convergence.py                       # all scenes, default candidates
+    python benchmarks/mesh_convergence.py --scenes soft --candidates 2x4x32 --t-scale 0.5
+
+Every finished run is appended to results/mesh_convergence_raw.json, and a rerun skips the runs
+already there (same scene, sizes, dt_max, t_end), so an interrupted study can be continued.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+# one BLAS thread (inherited by the workers): OpenBLAS threads its dot products above 10,000
+# entries, and on this shared 2-core machine that made each dot of the model ~3000x slower
+# (8 ms instead of 3 µs at 10,622 dofs); NGSolve itself runs on one thread (fem.py)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from common import RESULTS, machine_info, peak_rss_mb, run_worker, source_hash, write_csv  # noqa
+from flex_scenes import FLEX_SCENES, H  # noqa: E402
+
+RAW = RESULTS / "mesh_convergence_raw.json"
+THETA_TOL = 3e-5   # [rad] max |θ − θ_fine| for a setting to pass
+TIP_TOL = 0.01     # max |tip − tip_fine| relative to the peak |tip_fine|
+BASE_MAXH = 0.03   # [m]
+# the steel default (the tutorial's body) as a check that the new default mesh keeps it converged
+STUDY_SCENES = dict(
+    FLEX_SCENES,
+    steel=({"gravity": True}, FLEX_SCENES["soft"][1], FLEX_SCENES["soft"][2], 1.0),
+    steel_torque=({"gravity": True}, 0.0, FLEX_SCENES["soft_torque"][2], 1.0))
+
+
+def tip_operator(model):
+    """(a, m, q0): head-annulus mean position = q0 + (a @ u)/m for the displacement vector u."""
+    from ngsolve import CF, IfPos, Integrate, LinearForm, sqrt, x, y, dx
+    p = model.p
+    d = sqrt(x * x + (y + p.l_center) ** 2)   # the head centre hangs at (0, −l_center)
+    ind = IfPos(d - p.r_hole * (1 - 1e-6), 1.0, 0.0) * IfPos(p.r_head * (1 + 1e-6) - d, 1.0, 0.0)
+    rows = []
+    for e in ((1.0, 0.0), (0.0, 1.0)):
+        lf = LinearForm(model.V)
+        lf += ind * (CF(e) * model.V.TestFunction()) * dx(bonus_intorder=2)
+        lf.Assemble()
+        rows.append(lf.vec.FV().NumPy().copy())
+    import numpy as np
+    m = Integrate(ind, model.mesh, order=2 * model.p.order + 2)
+    q0 = np.array([Integrate(ind * c, model.mesh, order=2 * model.p.order + 2)
+                   for c in (x, y)]) / m
+    return np.vstack(rows), m, q0
+
+
+def tip_deflection(model, op) -> float:
+    """Head deflection normal to the body axis in the body frame [m] (see module docstring)."""
+    import math
+    a, m, q0 = op
+    q = q0 + a @ model.displacement().vec.FV().NumPy() / m
+    c, s = math.cos(model.theta), math.sin(model.theta)
+    return float(c * q[0] + s * q[1] - q0[0])   # x-component of R(−θ) q − q0
+
+
+def worker(cfg: dict) -> dict:
+    from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions
+    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.sizing import local_sizes
+    over, theta0, torque, _ = STUDY_SCENES[cfg["scene"]]
+    p = PendulumParams(**dict(over, maxh=cfg["maxh"], max_dofs=10 ** 6))
+    sizes = local_sizes(p, cfg["rod_across"], cfg["hinge_across"], cfg["corner_across"])
+    t0 = time.perf_counter()
+    model = FEMPendulum(p, theta0=theta0, options=SolverOptions(scheme="yoshida4"),
+                        mesh=make_mesh(p, sizes))
+    t_init = time.perf_counter() - t0
+    op = tip_operator(model)
+    n = round(cfg["t_end"] / H)
+    ts, th, tip = [0.0], [model.theta], [tip_deflection(model, op)]
+    t0 = time.perf_counter()
+    for k in range(n):
+        model.advance(torque(k * H), H, cfg["dt_max"])
+        ts.append(model.t)
+        th.append(model.theta)
+        tip.append(tip_deflection(model, op))
+    wall = time.perf_counter() - t0
+    return {**cfg, "dofs": model.X.ndof, "elements": model.mesh.ne, "t_init": t_init,
+            "wall": wall, "peak_rss_mb": peak_rss_mb(), "source": source_hash(),
+            "sizes": [sizes.rod, sizes.hinge, sizes.head, sizes.circles, sizes.corner],
+            "stats": model.stats, "mass": model.rigid.mass, "inertia": model.rigid.inertia,
+            "l_com": model.rigid.l_com, "t": ts, "theta": th, "tip": tip}
+
+
+def _key(cfg):
+    return (cfg["scene"], cfg["rod_across"], cfg["hinge_across"], cfg["corner_across"],
+            cfg["maxh"], cfg["dt_max"], cfg["t_end"])
+
+
+def load_raw() -> list:
+    return json.loads(RAW.read_text()) if RAW.exists() else []
+
+
+def run_all(scenes, candidates, dt_max, t_scale):
+    raw = load_raw()
+    done = {_key(r) for r in raw}
+    for scene in scenes:
+        t_end = STUDY_SCENES[scene][3] * t_scale
+        for ra, ha, ca in candidates:
+            for maxh in (BASE_MAXH, BASE_MAXH / 2):
+                cfg = {"scene": scene, "rod_across": ra, "hinge_across": ha, "corner_across": ca,
+                       "maxh": maxh, "dt_max": dt_max, "t_end": t_end}
+                if _key(cfg) in done:
+                    continue
+                t0 = time.time()
+                try:
+                    res = run_worker(Path(__file__), cfg, timeout=3600)
+                except Exception as e:  # keep what was measured, say what failed
+                    res = {**cfg, "error": str(e)[-500:]}
+                print(f"{scene:18s} {ra}x{ha}x{ca} maxh {maxh:.4g}: dofs {res.get('dofs')} "
+                      f"{time.time() - t0:.0f} s {res.get('stats', res.get('error', ''))}",
+                      flush=True)
+                raw.append(res)
+                RAW.write_text(json.dumps(raw))
+    return raw
+
+
+def compare(raw: list) -> list[dict]:
+    """One row per (scene, setting, dt_max, t_end) that has both meshes."""
+    import numpy as np
+    by = {_key(r): r for r in raw if "error" not in r}
+    rows = []
+    for k, r in by.items():
+        if k[4] != BASE_MAXH:
+            continue
+        f = by.get(k[:4] + (BASE_MAXH / 2,) + k[5:])
+        if f is None:
+            continue
+        dth = float(np.max(np.abs(np.subtract(r["theta"], f["theta"]))))
+        peak = float(np.max(np.abs(f["tip"])))
+        dtip = float(np.max(np.abs(np.subtract(r["tip"], f["tip"]))))
+        rows.append({"scene": k[0], "setting": f"{k[1]}x{k[2]}x{k[3]}", "dt_max": k[5],
+                     "t_end": k[6],
+                     "dofs": r["dofs"], "dofs_fine": f["dofs"], "elements": r["elements"],
+                     "h_rod": r["sizes"][0], "h_hinge": r["sizes"][1],
+                     "dtheta_max": dth, "tip_peak": peak, "dtip_max": dtip,
+                     "dtip_rel": dtip / peak if peak > 0 else float("nan"),
+                     "pass": dth <= THETA_TOL and dtip <= TIP_TOL * peak,
+                     "wall": r["wall"], "wall_fine": f["wall"],
+                     "newton_it": r["stats"]["newton_iterations"],
+                     "full_newton": r["stats"]["full_newton_steps"],
+                     "mass": r["mass"], "inertia": r["inertia"], "l_com": r["l_com"],
+                     "source": r["source"]})
+    rows.sort(key=lambda row: (row["scene"], row["dofs"]))
+    return rows
+
+
+def write_results(rows: list[dict], settings: dict):
+    head = {**machine_info(), **settings,
+            "criterion": f"max|θ−θ_fine| <= {THETA_TOL} rad and max|tip−tip_fine| <= "
+                         f"{TIP_TOL:.0%} of max|tip_fine|, fine = every size halved"}
+    write_csv(RESULTS / "mesh_convergence.csv", rows, head)
+    lines = ["# Mesh convergence on the flexible scenes", ""]
+    lines += [f"- {k}: {v}" for k, v in head.items()] + [""]
+    lines += ["| scene | setting | dofs | dofs fine | h_rod [m] | h_hinge [m] | max Δθ [rad] | "
+              "tip peak [m] | max Δtip [m] | Δtip/peak | pass | wall [s] | wall fine [s] | "
+              "Newton it. | full Newton |", "|" + "---|" * 15]
+    for r in rows:
+        lines.append(f"| {r['scene']} | {r['setting']} | {r['dofs']} | {r['dofs_fine']} | "
+                     f"{r['h_rod']:.3g} | {r['h_hinge']:.3g} | {r['dtheta_max']:.2e} | "
+                     f"{r['tip_peak']:.3e} | {r['dtip_max']:.2e} | {r['dtip_rel']:.2%} | "
+                     f"{'yes' if r['pass'] else 'NO'} | {r['wall']:.0f} | {r['wall_fine']:.0f} | "
+                     f"{r['newton_it']} | {r['full_newton']} |")
+    (RESULTS / "mesh_convergence.md").write_text("\n".join(lines) + "\n")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--worker")
+    ap.add_argument("--scenes", nargs="*", default=list(STUDY_SCENES))
+    ap.add_argument("--candidates", nargs="*", default=["2x4x32", "2x4x16"],
+                    help="ROD_ACROSSxHINGE_ACROSSxCORNER_ACROSS at maxh 0.03")
+    ap.add_argument("--dt-max", type=float, default=0.005)
+    ap.add_argument("--t-scale", type=float, default=1.0, help="fraction of each scene's t_end")
+    ap.add_argument("--report-only", action="store_true")
+    a = ap.parse_args()
+    if a.worker:
+        print(json.dumps(worker(json.loads(a.worker))))
+        return
+    cands = [tuple(int(v) for v in c.split("x")) for c in a.candidates]
+    raw = load_raw() if a.report_only else run_all(a.scenes, cands, a.dt_max, a.t_scale)
+    write_results(compare(raw), {"scheme": "yoshida4", "H": H, "dt_max": a.dt_max,
+                                 "t_scale": a.t_scale})
+
+
+if __name__ == "__main__":
+    main()
