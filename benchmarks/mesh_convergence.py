@@ -20,6 +20,7 @@ already there (same scene, sizes, dt_max, t_end), so an interrupted study can be
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -82,6 +83,9 @@ def worker(cfg: dict) -> dict:
     over, theta0, torque, _ = STUDY_SCENES[cfg["scene"]]
     p = PendulumParams(**dict(over, maxh=cfg["maxh"], max_dofs=10 ** 6))
     sizes = local_sizes(p, cfg["rod_across"], cfg["hinge_across"], cfg["corner_across"])
+    if cfg.get("head_scale", 1.0) != 1.0:   # exploration only: a finer or coarser head
+        hs = cfg["head_scale"]
+        sizes = dataclasses.replace(sizes, head=sizes.head * hs, circles=sizes.circles * hs)
     t0 = time.perf_counter()
     model = FEMPendulum(p, theta0=theta0, options=SolverOptions(scheme="yoshida4"),
                         mesh=make_mesh(p, sizes))
@@ -149,13 +153,16 @@ def compare(raw: list) -> list[dict]:
             continue
         dth = float(np.max(np.abs(np.subtract(r["theta"], f["theta"]))))
         peak = float(np.max(np.abs(f["tip"])))
-        dtip = float(np.max(np.abs(np.subtract(r["tip"], f["tip"]))))
+        dev = np.abs(np.subtract(r["tip"], f["tip"]))
+        dtip = float(np.max(dev))
+        half = float(np.max(dev[: len(dev) // 2 + 1]))   # over the first half of the horizon
         rows.append({"scene": k[0], "setting": f"{k[1]}x{k[2]}x{k[3]}", "dt_max": k[5],
                      "t_end": k[6],
                      "dofs": r["dofs"], "dofs_fine": f["dofs"], "elements": r["elements"],
                      "h_rod": r["sizes"][0], "h_hinge": r["sizes"][1],
                      "dtheta_max": dth, "tip_peak": peak, "dtip_max": dtip,
                      "dtip_rel": dtip / peak if peak > 0 else float("nan"),
+                     "dtip_rel_first_half": half / peak if peak > 0 else float("nan"),
                      "pass": dth <= THETA_TOL and dtip <= TIP_TOL * peak,
                      "wall": r["wall"], "wall_fine": f["wall"],
                      "newton_it": r["stats"]["newton_iterations"],
@@ -166,20 +173,48 @@ def compare(raw: list) -> list[dict]:
     return rows
 
 
+# dofs (X.ndof, with the 2 hinge multipliers) with the tutorial's ratios (geometry.py of 0ff86a8)
+OLD_DOFS = {"steel": 4900, "soft": 4900, "very_soft": 4900, "slender": 22148,
+            "slender_2mm": 81300}
+NOTES = [
+    "Candidates are ROD_ACROSSxHINGE_ACROSSxCORNER_ACROSS at maxh 0.03 (fmu_pendulum/sizing.py); "
+    "'fine' is the same setting at maxh 0.015, i.e. every size halved.",
+    "Explored before the study on `slender` (1 s, same criterion): no junction refinement "
+    "(2x4, rod ends at w/2) 10.1 % tip deviation at 4,746 dofs; corners at w/16 1.6 % (5,172); "
+    "w/32 0.65 % (5,512); w/64 0.39 % (5,814); 3 or 4 across without corner grading 3.3 % / "
+    "2.3 % (5,868 / 8,152). The re-entrant rod-head corners, not the elements across, set the "
+    "bending compliance.",
+    "Explored on `soft` (1 s) after 2x4x32 missed the tip criterion there (2.93 %): 3 across "
+    "(3x6x32) 2.02 % at 4,720 dofs; corners w/64 (2x4x64) 2.16 % (4,906); head sizes halved "
+    "2.66 % (10,068); 8 hinge segments 2.68 % (4,620). No local refinement brings it under 1 %: "
+    "the deviation grows about linearly in time (0.03 um at 0.1 s, 1.45 um at 1 s), a phase "
+    "drift of the undamped ~21 Hz elastic oscillation (the tip spectrum peaks at 1 Hz, the "
+    "swing, and 20.8 Hz), i.e. a relative frequency difference of about 5e-4 between the mesh "
+    "and the twice-finer one; θ stays within 1.4e-6 rad.",
+    "Wall times are not comparable between rows: steel, steel_torque and slender ran with "
+    "OpenBLAS threads at their default (its threaded dot products above 10,000 entries were "
+    "up to 3000x slower on this loaded machine), the rest with OPENBLAS_NUM_THREADS=1; "
+    "other engineers' jobs shared the 2 cores throughout.",
+]
+
+
 def write_results(rows: list[dict], settings: dict):
     head = {**machine_info(), **settings,
             "criterion": f"max|θ−θ_fine| <= {THETA_TOL} rad and max|tip−tip_fine| <= "
                          f"{TIP_TOL:.0%} of max|tip_fine|, fine = every size halved"}
     write_csv(RESULTS / "mesh_convergence.csv", rows, head)
     lines = ["# Mesh convergence on the flexible scenes", ""]
-    lines += [f"- {k}: {v}" for k, v in head.items()] + [""]
-    lines += ["| scene | setting | dofs | dofs fine | h_rod [m] | h_hinge [m] | max Δθ [rad] | "
-              "tip peak [m] | max Δtip [m] | Δtip/peak | pass | wall [s] | wall fine [s] | "
-              "Newton it. | full Newton |", "|" + "---|" * 15]
+    lines += [f"- {k}: {v}" for k, v in head.items()] + [""] + [f"- {n}" for n in NOTES] + [""]
+    lines += ["| scene | setting | t_end [s] | dofs (tutorial ratios) | dofs | dofs fine | h_rod [m] | h_hinge [m] | max Δθ [rad] | "
+              "tip peak [m] | max Δtip [m] | Δtip/peak | same, 1st half | pass | wall [s] | wall fine [s] | "
+              "Newton it. | full Newton |", "|" + "---|" * 18]
     for r in rows:
-        lines.append(f"| {r['scene']} | {r['setting']} | {r['dofs']} | {r['dofs_fine']} | "
+        old = OLD_DOFS.get(r["scene"].replace("_torque", ""), "")
+        lines.append(f"| {r['scene']} | {r['setting']} | {r['t_end']:g} | {old} | {r['dofs']} | "
+                     f"{r['dofs_fine']} | "
                      f"{r['h_rod']:.3g} | {r['h_hinge']:.3g} | {r['dtheta_max']:.2e} | "
                      f"{r['tip_peak']:.3e} | {r['dtip_max']:.2e} | {r['dtip_rel']:.2%} | "
+                     f"{r['dtip_rel_first_half']:.2%} | "
                      f"{'yes' if r['pass'] else 'NO'} | {r['wall']:.0f} | {r['wall_fine']:.0f} | "
                      f"{r['newton_it']} | {r['full_newton']} |")
     (RESULTS / "mesh_convergence.md").write_text("\n".join(lines) + "\n")
