@@ -83,6 +83,9 @@ def worker(cfg: dict) -> dict:
     over, theta0, torque, _ = STUDY_SCENES[cfg["scene"]]
     p = PendulumParams(**dict(over, maxh=cfg["maxh"], max_dofs=10 ** 6))
     sizes = local_sizes(p, cfg["rod_across"], cfg["hinge_across"], cfg["corner_across"])
+    if cfg.get("hinge_corner_across"):     # exploration only: graded hinge-edge ends
+        sizes = dataclasses.replace(
+            sizes, hinge_corner=sizes.corner * cfg["corner_across"] / cfg["hinge_corner_across"])
     if cfg.get("head_scale", 1.0) != 1.0:   # exploration only: a finer or coarser head
         hs = cfg["head_scale"]
         sizes = dataclasses.replace(sizes, head=sizes.head * hs, circles=sizes.circles * hs)
@@ -191,10 +194,19 @@ NOTES = [
     "drift of the undamped ~21 Hz elastic oscillation (the tip spectrum peaks at 1 Hz, the "
     "swing, and 20.8 Hz), i.e. a relative frequency difference of about 5e-4 between the mesh "
     "and the twice-finer one; θ stays within 1.4e-6 rad.",
+    "Explored on `soft_torque` over 0.3 s after 2x4x32 missed the θ criterion there "
+    "(1.96e-4 rad at 0.6 s, the pendulum spinning at ~8 rad/s; 2.07e-5 rad at 0.3 s): grading "
+    "the two ends of the hinge edge to w/32 as well (sizing.MeshSizes.hinge_corner) brings it "
+    "to 4.5e-6 rad at 0.3 s for 4,778 dofs instead of 4,512 (tip 1.39 % -> 1.23 %): the "
+    "traction x/r_rod·n is largest at those corners, and on the soft body the moment it applies "
+    "in the deformed configuration depends on their resolution. Not yet the default: the study "
+    "was not re-run with it.",
     "Wall times are not comparable between rows: steel, steel_torque and slender ran with "
     "OpenBLAS threads at their default (its threaded dot products above 10,000 entries were "
     "up to 3000x slower on this loaded machine), the rest with OPENBLAS_NUM_THREADS=1; "
-    "other engineers' jobs shared the 2 cores throughout.",
+    "other engineers' jobs shared the 2 cores throughout, and some runs (slender_torque, "
+    "slender_2mm_torque) were paused with SIGSTOP while the test suite ran; the wall times "
+    "include those pauses.",
 ]
 
 
@@ -235,8 +247,8 @@ def main():
         return
     cands = [tuple(int(v) for v in c.split("x")) for c in a.candidates]
     raw = load_raw() if a.report_only else run_all(a.scenes, cands, a.dt_max, a.t_scale)
-    write_results(compare(raw), {"scheme": "yoshida4", "H": H, "dt_max": a.dt_max,
-                                 "t_scale": a.t_scale})
+    write_results(compare(raw), {"scheme": "yoshida4", "H": H, "dt_max": "per row (0.005)",
+                                 "t_end": "per row"})
 
 
 if __name__ == "__main__":

@@ -39,6 +39,10 @@ def make_mesh(p: PendulumParams, sizes: MeshSizes | None = None) -> Mesh:
     rod = bar - disk
     rod.faces.maxh = h.rod
     rod.edges.Max(Y).maxh = h.hinge           # the arc where the rod joins the head
+    if h.hinge_corner is not None:
+        for v in rod.vertices:
+            if v.p.y < 0.5 * h.hinge_corner:
+                v.maxh = h.hinge_corner        # the ends of the hinge edge
     for v in rod.vertices:
         if v.p.y > y_end - 0.5 * h.corner:
             v.maxh = h.corner                  # its two re-entrant corners

@@ -3,8 +3,15 @@
 All values are SI. `PendulumParams.validate()` is the single place where a parameter set is
 checked; everything that builds a model calls it first, so a bad value fails with one clear
 `ValueError` before any mesh is generated. That includes a problem too large to build: the dof
-count is estimated from the geometry and the local mesh sizes (sizing.py, within ~16 % of the
-real mesh, measured 0.84–1.05×) and refused above `max_dofs`; `order` is limited to 1..MAX_ORDER.
+count is estimated from the geometry and the local mesh sizes (sizing.py, measured 0.94–1.25×
+the real mesh's) and refused above `max_dofs`; `order` is limited to 1..MAX_ORDER.
+
+max_dofs = 12,000 (benchmarks/results/init_cost.csv, shared 2-core machine): the reduced model
+(the FMU's default fidelity, which solves an eigenproblem at initialization) is the costly one,
+and its cost per dof grows with the order: at order 4, 13,166 dofs take 9 s and 1.4 GB, 17,206
+dofs 18 s and 2.6 GB; at order 2, 19,556 dofs take 3 s and 0.6 GB, 33,704 dofs 24 s and 1.8 GB,
+52,112 dofs 31 s and 4.0 GB. The full model alone needs 5 s and 0.5 GB at 86,226 dofs (order 2)
+including its first factorization, so `fidelity = full` users may raise the cap.
 """
 from __future__ import annotations
 

@@ -35,6 +35,7 @@ class MeshSizes:
     head: float
     circles: float
     corner: float
+    hinge_corner: float | None = None   # size at the hinge edge's two ends (None: the hinge's)
 
 
 def local_sizes(p, rod_across: float | None = None, hinge_across: float | None = None,
