@@ -65,15 +65,15 @@ class _ConstrainedSolver:
         return self.lu.solve(rhs)[: self.n]
 
 
-def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray]) -> ModalBasis:
+def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray],
+                  solver: "_ConstrainedSolver | None" = None) -> ModalBasis:
     """Normal modes (eigsh, shift-invert at σ = 0 on the constrained space) plus static modes.
 
     loads: body-frame load vectors (n,), each contributes at most one static correction shape.
     """
     if n_modes < 0:
         raise ValueError(f"n_modes must be >= 0, got {n_modes!r}")
-    C = frame_constraints(ops)
-    solver = _ConstrainedSolver(ops, C)
+    solver = solver or _ConstrainedSolver(ops, frame_constraints(ops))
     M = ops.M
     n = M.shape[0]
     blocks = []

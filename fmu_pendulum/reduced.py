@@ -41,10 +41,11 @@ from .errors import StepFailure
 from .geometry import make_mesh
 from .linear import assemble
 from .material import NeoHookean
-from .modes import ModalBasis, compute_basis
+from .modes import ModalBasis, _ConstrainedSolver, compute_basis, frame_constraints
 from .params import PendulumParams
 from .rigid import RigidProperties
 from .stepping import COMPOSITIONS, SteppedModel, check_initial
+from .stiffening import geometric_stiffness
 from .stress import FieldOutputs
 
 DEFAULT_N_MODES = 4
@@ -86,6 +87,9 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
     shapes (torque traction, body-frame gravity, centrifugal, rotated traction for a fixed load).
     """
 
+    stiffening = True  # preload geometric stiffness (stiffening.py); False: the linear body
+    spin_fraction = _MAX_SPIN_FRACTION
+
     def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
                  omega0: float = 0.0, n_modes: int = DEFAULT_N_MODES, mesh=None):
         self.p = (params or PendulumParams()).validate()
@@ -98,7 +102,6 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         self.ops = assemble(self.mesh, self.p)
         self._precompute(int(n_modes))
         self.stats = {"steps": 0, "rigid_stages": 0}
-        self._props = {}
         self._schedules = {}
         self.reset()
 
@@ -115,7 +118,8 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
             loads += [ops.f_grav, perp(ops.f_grav)]
         if not p.follower:
             loads.append(perp(f_t))                # dead load seen from the rotating frame
-        self.modes: ModalBasis = compute_basis(ops, n_modes, loads)
+        solver = _ConstrainedSolver(ops, frame_constraints(ops))
+        self.modes: ModalBasis = compute_basis(ops, n_modes, loads, solver)
         Phi = self.modes.Phi
         self.m = Phi.shape[1]
         self._loads_at = 3 * self.m  # offset of (cx·q, cy·q, t_q·q, j_q·q, a·q) in the extended vector
@@ -135,37 +139,14 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         self._Fm = np.column_stack([self._cx, self._cy, self._tq, -self._jq, self._a])
         self._Cg = np.vstack([self._G, self._cx, self._cy, self._tq, self._jq, self._a])
         self._f_t, self._f_grav = f_t, f_grav
-
-    def _propagator(self, tau: float):
-        """Exact flow of q̈ + Ω²q = f over τ for f held constant, as one matrix on an extended
-        vector: y₁ = W [y; z; ω² y; 2ω y], y = [q; q̇], z = (sin θ, cos θ, Mz_c, Mz_s, ω²), with
-        f = Fm z + ω² q + 2ω G q̇ (slow loads, centrifugal softening, Coriolis)."""
-        W = self._props.get(tau)
-        if W is None:
-            c, s = np.cos(self._Om * tau), np.sin(self._Om * tau)
-            m = self.m
-            idx = np.arange(m)
-            Pm = np.zeros((2 * m, 2 * m))
-            Pm[idx, idx] = c
-            Pm[idx, m + idx] = s / self._Om
-            Pm[m + idx, idx] = -self._Om * s
-            Pm[m + idx, m + idx] = c
-            Q = np.concatenate([(1.0 - c) / self._Om2, s / self._Om])[:, None]  # (2m, 1)
-
-            def both(A):  # diag(Q) [A; A]: a force A·(…) moves q and q̇
-                return Q * np.vstack([A, A])
-            Qc = np.zeros((2 * m, 2 * m))
-            Qc[:, :m] = both(np.eye(m))
-            Qg = np.zeros((2 * m, 2 * m))
-            Qg[:, m:] = both(self._G)
-            W = np.hstack([Pm, both(self._Fm), Qc, Qg])
-            # extra output rows: Cg q₁ = (Gq, cx·q, cy·q, t_q·q, j_q·q, a·q), what the next
-            # sub-flow needs, for the price of the same matrix-vector product
-            W = np.vstack([W, self._Cg @ W[:m]])
-            if len(self._props) >= 8:    # variable step sizes must not grow this forever
-                self._props.pop(next(iter(self._props)))
-            self._props[tau] = W
-        return W
+        # preloads per unit ω², sin θ, cos θ: centrifugal field, body-frame gravity x and y
+        pre = np.column_stack([M @ X, np.concatenate([fy, 0 * fy]), f_grav])
+        self._u_pre = solver.solve(pre)          # (n, 3) static responses with inertia relief
+        KG = geometric_stiffness(self.mesh, ops.V, p, Phi, self._u_pre) if self.stiffening \
+            else np.zeros((3, self.m, self.m))
+        self._Kc, self._Kx, self._Ky = KG
+        self._Kbase = np.zeros((self.m, self.m))
+        self._diag = np.diag_indices(self.m)
 
     @staticmethod
     def _schedule(coeffs, n, h):
@@ -211,8 +192,13 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         return self._s.theta
 
     def _inertia(self, q) -> float:
-        """I(q) = (X + Φq)ᵀ M (X + Φq), inertia about the pivot [kg m²]."""
-        return self._I0 + float(q @ (2.0 * self._a + q))
+        """I(q) = (X + Φq)ᵀ M (X + Φq) − qᵀK_G,c q, inertia about the pivot [kg m²] (the last
+        term: the second-order shortening, stiffening.py)."""
+        return self._I0 + float(q @ (2.0 * self._a + q - self._Kc @ q))
+
+    def _second_order(self, q):
+        """(qᵀK_G,c q, qᵀK_G,x q, qᵀK_G,y q): the preload terms of the Lagrangian (stiffening.py)."""
+        return float(q @ (self._Kc @ q)), float(q @ (self._Kx @ q)), float(q @ (self._Ky @ q))
 
     def _frame_rate(self, L, q, v) -> float:
         return (L - float(q @ (self._G @ v))) / self._inertia(q)
@@ -248,8 +234,9 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
 
     def _gravity_energy(self, th, q) -> float:
         """−f_gravᵀ x, zero at the pivot height, as in the full model [J]."""
-        Sx = self._gx + float(self._cx @ q)
-        Sy = self._gy + float(self._cy @ q)
+        _, kx, ky = self._second_order(q)
+        Sx = self._gx + float(self._cx @ q) - 0.5 * kx
+        Sy = self._gy + float(self._cy @ q) - 0.5 * ky
         return -(math.sin(th) * Sx + math.cos(th) * Sy)
 
     def elastic_displacement(self) -> np.ndarray:
@@ -264,11 +251,10 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
     def _step(self, Mz: float, dt: float):
         """One Strang step of dt [s] with the torque Mz [N m] held (module docstring)."""
         st = self._s
-        W = self._propagator(0.5 * dt)
         th0, L0, y0 = st.theta, st.L, self._y
-        y1 = self._elastic(y0, th0, L0, Mz, W)
+        y1 = self._elastic(y0, th0, L0, Mz, 0.5 * dt)
         th1, L1 = self._rigid(th0, L0, y1, Mz, dt)
-        y2 = self._elastic(y1, th1, L1, Mz, W)
+        y2 = self._elastic(y1, th1, L1, Mz, 0.5 * dt)
         work = st.work
         if Mz != 0.0:
             la = self._loads_at
@@ -281,7 +267,7 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         # the body-frame elasticity is linearized: centrifugal softening ω²/Ω₁² must stay small
         # (at ω = Ω₁ the linear model loses its stiffness; steel would have failed long before)
         omega = L1 / self._I0
-        if abs(omega) > _MAX_SPIN_FRACTION * self._Om[0]:
+        if abs(omega) > self.spin_fraction * self._Om[0]:
             raise ReducedStepFailure(
                 f"spin rate {omega:.4g} rad/s exceeds {_MAX_SPIN_FRACTION} of the first elastic "
                 f"frequency ({self._Om[0]:.4g} rad/s), beyond the linear floating-frame model")
@@ -289,28 +275,43 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work)
         self.stats["steps"] += 1
 
-    def _elastic(self, y, th, L, Mz, W):
-        """E(h/2): exact oscillator flow with the body-frame force held at its start value.
+    def _elastic(self, y, th, L, Mz, tau):
+        """E(τ): exact flow of q̈ + K(z) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇ held.
 
-        y is the extended vector [q; q̇; Gq; cx·q; cy·q; t_q·q; j_q·q; a·q]. The force needs the
-        frame rate only to first order in q (its error would be a relative O(q) change of an
-        O(q) force), so ω = L/(I₀ + 2aᵀq) here."""
-        m2 = 2 * self.m
+        K(z) = diag(Ω²) + ω²(K_G,c − I) + sin θ K_G,x + cos θ K_G,y is the stiffness with the
+        centrifugal softening and the preload stiffening (stiffening.py) at the frozen θ and ω;
+        it is diagonalized (eigh, m × m) and the oscillators are propagated exactly, so no
+        stiffness term is explicit (an explicit one would amplify by 1 + δ/Ω²(1 − cos Ωτ) per
+        step). y is the extended vector [q; q̇; Gq; cx·q; cy·q; t_q·q; j_q·q; a·q]; the force
+        needs the frame rate only to first order in q, so ω = L/(I₀ + 2aᵀq) here."""
+        m = self.m
         om = L / (self._I0 + 2.0 * float(y[-1]))
         om2 = om * om
-        yy = y[:m2]
-        if self.p.follower:
-            z = (math.sin(th), math.cos(th), Mz, 0.0, om2)
-        else:
-            c, s = math.cos(th), math.sin(th)
-            z = (s, c, Mz * c, Mz * s, om2)
-        return W @ np.concatenate((yy, z, om2 * yy, (2.0 * om) * yy))
+        c, s = math.cos(th), math.sin(th)
+        z = np.array((s, c, Mz, 0.0, om2) if self.p.follower else (s, c, Mz * c, Mz * s, om2))
+        q, v = y[:m], y[m:2 * m]
+        K = self._Kbase + om2 * self._Kc + s * self._Kx + c * self._Ky
+        K[self._diag] += self._Om2 - om2
+        lam, V = np.linalg.eigh(K)
+        if not lam[0] > 0.0:
+            raise ReducedStepFailure(
+                f"the pre-stressed body lost its stiffness (lowest eigenvalue {lam[0]:.4g} rad²/s² "
+                f"at ω = {om:.4g} rad/s, θ = {th:.4g} rad): buckling, beyond this model")
+        w = np.sqrt(lam)
+        cw, sw = np.cos(w * tau), np.sin(w * tau)
+        qh, vh = V.T @ q, V.T @ v
+        qs = (V.T @ (self._Fm @ z + (2.0 * om) * (self._G @ v))) / lam   # static deflection
+        dq = qh - qs
+        q1 = V @ (qs + cw * dq + (sw / w) * vh)
+        v1 = V @ (cw * vh - (w * sw) * dq)
+        return np.concatenate((q1, v1, self._Cg @ q1))
 
     def _torque_coefficients(self, y, Mz):
         """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m]
         (y the extended vector)."""
         cxq, cyq, tqq, jqq = y[self._loads_at:self._loads_at + 4].tolist()
-        Sx, Sy = self._gx + cxq, self._gy + cyq
+        _, kx, ky = self._second_order(y[:self.m])
+        Sx, Sy = self._gx + cxq - 0.5 * kx, self._gy + cyq - 0.5 * ky
         if self.p.follower:
             return Mz, Sx, -Sy
         return 0.0, Sx + Mz * (1.0 - jqq), -Sy - Mz * tqq
@@ -327,7 +328,7 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         m = self.m
         q, v, Gq = y[:m], y[m:2 * m], y[2 * m:3 * m]
         gv, gg = float(Gq @ v), float(Gq @ Gq)
-        Iq = self._I0 + 2.0 * float(y[-1]) + float(q @ q)
+        Iq = self._I0 + 2.0 * float(y[-1]) + float(q @ (q - self._Kc @ q))
         om0 = (L + gv) / Iq
         c = -gv + om0 * gg
         iJ = 1.0 / (Iq - gg)
