@@ -48,21 +48,35 @@ def frame_constraints(ops: LinearOperators) -> np.ndarray:
 
 
 class _ConstrainedSolver:
-    """Solves K u + Cᵀ μ = f, C u = 0 with one sparse LU (rows scaled to the stiffness size)."""
+    """Solves K u + Cᵀ μ = f, C u = 0 (C = [B; s], `frame_constraints`) with one sparse LU.
+
+    The mean-axis row s = M J X is dense, and a dense row in a sparse LU fills the factor (12 s
+    for 22k dofs). It is not needed in the factorization: on {B u = 0} the only null vector of
+    K is the rigid rotation r = J X (B r = 0), so μ_s = rᵀf / rᵀs makes the right-hand side
+    compatible, the rotation is fixed during the solve by one sparse row e (a single dof,
+    rᵀe ≠ 0; its multiplier is then zero) and the result is projected onto sᵀu = 0 along r.
+    The hinge rows B are sparse (the hinge edge only). Rows scaled to the stiffness size."""
 
     def __init__(self, ops: LinearOperators, C: np.ndarray):
-        self.n = ops.K.shape[0]
-        Cn = C / np.linalg.norm(C, axis=1)[:, None]
+        self.n = n = ops.K.shape[0]
+        self.r = perp(ops.X)                       # rigid rotation about the pivot, K r = 0
+        self.s = C[2]
         kappa = abs(ops.K).max()
-        Cs = sp.csr_matrix(kappa * Cn)
+        B = C[:2] / np.linalg.norm(C[:2], axis=1)[:, None]
+        j = int(np.argmax(np.abs(self.r)))         # the dof that moves most under rotation
+        rows = sp.vstack([sp.csr_matrix(kappa * B),
+                          sp.csr_matrix(([kappa], ([0], [j])), shape=(1, n))])
         K = 0.5 * (ops.K + ops.K.T)  # assembled as non-symmetric form; symmetric up to round-off
-        self.lu = spla.splu(sp.bmat([[K, Cs.T], [Cs, None]], format="csc"))
-        self.nc = C.shape[0]
+        self.lu = spla.splu(sp.bmat([[K, rows.T], [rows, None]], format="csc"))
+        self.nc = rows.shape[0]
+        self._rs = float(self.r @ self.s)
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         f = np.atleast_2d(f.T).T
-        rhs = np.vstack([f, np.zeros((self.nc, f.shape[1]))])
-        return self.lu.solve(rhs)[: self.n]
+        g = f - np.outer(self.s, (self.r @ f) / self._rs)      # inertia relief s μ_s
+        rhs = np.vstack([g, np.zeros((self.nc, f.shape[1]))])
+        u = self.lu.solve(rhs)[: self.n]
+        return u - np.outer(self.r, (self.s @ u) / self._rs)
 
 
 def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray],
@@ -86,7 +100,7 @@ def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray],
         # serialized reduced state) differ between two builds of the same model
         v0 = np.random.default_rng(0).standard_normal(n)
         lam, V = spla.eigsh(K, k=n_modes, M=M, sigma=0.0, OPinv=OPinv, which="LM", tol=1e-12,
-                            v0=v0)
+                            v0=v0, ncv=min(n - 1, max(2 * n_modes + 1, 24)))
         order = np.argsort(lam)
         lam, V = lam[order], V[:, order]
         V = V / np.sqrt(np.einsum("ij,ij->j", V, M @ V))
@@ -121,14 +135,15 @@ def _m_orthonormalize(M, Q: np.ndarray, S: np.ndarray) -> np.ndarray:
     """Columns of S made M-orthonormal to Q and to each other (modified Gram–Schmidt, twice:
     the static shapes are nearly parallel to the low modes, a Gram-matrix approach loses half
     the digits); columns already in the span are dropped."""
-    basis = [Q[:, j] for j in range(Q.shape[1])]
+    basis = [(Q[:, j], M @ Q[:, j]) for j in range(Q.shape[1])]
     out = []
     for j in range(S.shape[1]):
         s = S[:, j] / np.sqrt(float(S[:, j] @ (M @ S[:, j])))
         for _ in range(2):
-            for b in basis + out:
-                s = s - float(b @ (M @ s)) * b
-        nrm = np.sqrt(float(s @ (M @ s)))
+            for b, Mb in basis + out:
+                s = s - float(Mb @ s) * b
+        Ms = M @ s
+        nrm = np.sqrt(float(s @ Ms))
         if nrm > _DEPENDENT:
-            out.append(s / nrm)
-    return np.column_stack(out) if out else np.zeros((S.shape[0], 0))
+            out.append((s / nrm, Ms / nrm))
+    return np.column_stack([b for b, _ in out]) if out else np.zeros((S.shape[0], 0))

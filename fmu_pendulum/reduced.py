@@ -48,7 +48,7 @@ from .stepping import COMPOSITIONS, SteppedModel, check_initial
 from .stiffening import geometric_stiffness
 from .stress import FieldOutputs
 
-DEFAULT_N_MODES = 4
+DEFAULT_N_MODES = 8  # tip deflection converged to 0.6 % on very_soft (4: 5.9 %, 12: 0.5 %)
 # rigid sub-flow: Störmer–Verlet composed by Yoshida to 4th or 8th order
 _Y4, _Y8 = COMPOSITIONS["yoshida4"], COMPOSITIONS["yoshida8"]
 # sub-step bounds on (rate × sub-step): measured global θ error on the swing ≲ 1e-10 rad per s
@@ -276,35 +276,40 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         self.stats["steps"] += 1
 
     def _elastic(self, y, th, L, Mz, tau):
-        """E(τ): exact flow of q̈ + K(z) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇ held.
+        """E(τ): exact flow of q̈ + K(θ, L) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇ held.
 
-        K(z) = diag(Ω²) + ω²(K_G,c − I) + sin θ K_G,x + cos θ K_G,y is the stiffness with the
-        centrifugal softening and the preload stiffening (stiffening.py) at the frozen θ and ω;
-        it is diagonalized (eigh, m × m) and the oscillators are propagated exactly, so no
-        stiffness term is explicit (an explicit one would amplify by 1 + δ/Ω²(1 − cos Ωτ) per
-        step). y is the extended vector [q; q̇; Gq; cx·q; cy·q; t_q·q; j_q·q; a·q]; the force
-        needs the frame rate only to first order in q, so ω = L/(I₀ + 2aᵀq) here."""
+        K = diag(Ω²) + ω²(K_G,c − I) + sin θ K_G,x + cos θ K_G,y is the stiffness with the
+        centrifugal softening and the preload stiffening (stiffening.py) at the frozen θ and ω,
+        diagonalized per half step (eigh, m × m); no stiffness term is explicit (a held
+        stiffness δ amplifies by 1 + δ/Ω²·(1 − cos Ωτ) per half step: measured unstable on
+        very_soft). The frame rate is needed to first order in q: ω = L/(I₀ + 2aᵀq) (with L/I₀
+        the tip error on very_soft grows from 11 to 13 %).
+        y is the extended vector [q; q̇; Gq; cx·q; cy·q; t_q·q; j_q·q; a·q]."""
         m = self.m
         om = L / (self._I0 + 2.0 * float(y[-1]))
-        om2 = om * om
         c, s = math.cos(th), math.sin(th)
+        om2 = om * om
         z = np.array((s, c, Mz, 0.0, om2) if self.p.follower else (s, c, Mz * c, Mz * s, om2))
+        lam, V, w, cw, sw = self._oscillators(th, om2, tau)
         q, v = y[:m], y[m:2 * m]
-        K = self._Kbase + om2 * self._Kc + s * self._Kx + c * self._Ky
-        K[self._diag] += self._Om2 - om2
-        lam, V = np.linalg.eigh(K)
-        if not lam[0] > 0.0:
-            raise ReducedStepFailure(
-                f"the pre-stressed body lost its stiffness (lowest eigenvalue {lam[0]:.4g} rad²/s² "
-                f"at ω = {om:.4g} rad/s, θ = {th:.4g} rad): buckling, beyond this model")
-        w = np.sqrt(lam)
-        cw, sw = np.cos(w * tau), np.sin(w * tau)
         qh, vh = V.T @ q, V.T @ v
         qs = (V.T @ (self._Fm @ z + (2.0 * om) * (self._G @ v))) / lam   # static deflection
         dq = qh - qs
         q1 = V @ (qs + cw * dq + (sw / w) * vh)
         v1 = V @ (cw * vh - (w * sw) * dq)
         return np.concatenate((q1, v1, self._Cg @ q1))
+
+    def _oscillators(self, th, om2, tau):
+        """Eigen-decomposition (λ, V) of K(θ, ω²), its frequencies w and cos/sin(w τ)."""
+        K = self._Kbase + om2 * self._Kc + math.sin(th) * self._Kx + math.cos(th) * self._Ky
+        K[self._diag] += self._Om2 - om2
+        lam, V = np.linalg.eigh(K)
+        if not lam[0] > 0.0:
+            raise ReducedStepFailure(
+                f"the pre-stressed body lost its stiffness (lowest eigenvalue {lam[0]:.4g} rad²/s² "
+                f"at ω² = {om2:.4g} rad²/s², θ = {th:.4g} rad): buckling, beyond this model")
+        w = np.sqrt(lam)
+        return lam, V, w, np.cos(w * tau), np.sin(w * tau)
 
     def _torque_coefficients(self, y, Mz):
         """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m]

@@ -48,3 +48,4 @@ def geometric_stiffness(mesh, V, p, Phi: np.ndarray, responses: np.ndarray) -> n
             A, B = H[c + gl], H[c + gn]                # (nq, m): ∂_l φ_a,c and ∂_n φ_b,c
             KG += np.einsum("qi,qa,qb->iab", w * s, A, B, optimize=True)
     return 0.5 * (KG + KG.transpose(0, 2, 1))
+
