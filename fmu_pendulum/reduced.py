@@ -45,7 +45,7 @@ from .modes import ModalBasis, _ConstrainedSolver, compute_basis, frame_constrai
 from .params import PendulumParams
 from .rigid import RigidProperties
 from .stepping import COMPOSITIONS, SteppedModel, check_initial
-from .stiffening import geometric_stiffness
+from .stiffening import geometric_stiffness, stretch_stiffness
 from .stress import FieldOutputs
 
 DEFAULT_N_MODES = 8  # tip deflection converged to 0.6 % on very_soft (4: 5.9 %, 12: 0.5 %)
@@ -87,7 +87,9 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
     shapes (torque traction, body-frame gravity, centrifugal, rotated traction for a fixed load).
     """
 
-    stiffening = True  # preload geometric stiffness (stiffening.py); False: the linear body
+    # preload stiffening (stiffening.py): True = stretch_stiffness (default), "sid" = the SID
+    # geometric stiffness alone, False = the linear body (for measurements)
+    stiffening = True
     spin_fraction = _MAX_SPIN_FRACTION
 
     def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
@@ -142,8 +144,12 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         # preloads per unit ω², sin θ, cos θ: centrifugal field, body-frame gravity x and y
         pre = np.column_stack([M @ X, np.concatenate([fy, 0 * fy]), f_grav])
         self._u_pre = solver.solve(pre)          # (n, 3) static responses with inertia relief
-        KG = geometric_stiffness(self.mesh, ops.V, p, Phi, self._u_pre) if self.stiffening \
-            else np.zeros((3, self.m, self.m))
+        if self.stiffening == "sid":
+            KG = geometric_stiffness(self.mesh, ops.V, p, Phi, self._u_pre)
+        elif self.stiffening:
+            KG = stretch_stiffness(self.mesh, ops.V, self.material, p, Phi, self._u_pre)
+        else:
+            KG = np.zeros((3, self.m, self.m))
         self._Kc, self._Kx, self._Ky = KG
         self._Kbase = np.zeros((self.m, self.m))
         self._diag = np.diag_indices(self.m)

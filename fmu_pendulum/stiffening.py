@@ -49,3 +49,47 @@ def geometric_stiffness(mesh, V, p, Phi: np.ndarray, responses: np.ndarray) -> n
             KG += np.einsum("qi,qa,qb->iab", w * s, A, B, optimize=True)
     return 0.5 * (KG + KG.transpose(0, 2, 1))
 
+
+
+# finite-difference size of the preload strain and of the shape gradients: strain ~1e-6, so the
+# O(strain²) truncation and the ~1e-16/strain round-off are both ≲ 1e-9 relative
+FD_STRAIN = 1e-6
+
+
+def _first_piola(material, H):
+    """P = F S(FᵀF) at the points for displacement gradients H (4, nq) [Pa], same layout."""
+    f00, f01, f10, f11 = 1.0 + H[0], H[1], H[2], 1.0 + H[3]
+    s11, s12, s22 = material.pk2_components(f00 * f00 + f10 * f10, f00 * f01 + f10 * f11,
+                                            f01 * f01 + f11 * f11)
+    return np.stack([f00 * s11 + f01 * s12, f00 * s12 + f01 * s22,
+                     f10 * s11 + f11 * s12, f10 * s12 + f11 * s22])
+
+
+def stretch_stiffness(mesh, V, material, p, Phi: np.ndarray, responses: np.ndarray) -> np.ndarray:
+    """D (k, m, m): Φᵀ [d K_T(I + t ε_i)/dt at 0] Φ, the derivative of the full model's own
+    tangent (Neo-Hookean, its quadrature rule) along the *strain* ε_i = sym ∇u_i of each static
+    response: the geometric stiffness K_geo(σ_i) of `geometric_stiffness` plus the
+    initial-stretch and material terms of the same order (which for a stretched rod's axial
+    modes cancel most of K_geo: Neo-Hookean softens in tension). The local rotation of u_i is
+    left out: in the linear floating frame it would only rotate the tangent (a commutator that
+    the linear shapes cannot follow), which the exact kinematics does not see. Central mixed
+    differences at the quadrature points."""
+    quad = QuadratureGradient(mesh, V, int(p.order))
+    m, k = Phi.shape[1], responses.shape[1]
+    H = (quad.G @ Phi).reshape(4, quad.nq, m)
+    R = (quad.G @ responses).reshape(4, quad.nq, k)
+    w = p.thickness * quad.weights
+    D = np.zeros((k, m, m))
+    for i in range(k):
+        e12 = 0.5 * (R[1, :, i] + R[2, :, i])
+        Ei = np.stack([R[0, :, i], e12, e12, R[3, :, i]])          # rotation-free gradient
+        if not np.abs(Ei).max() > 0.0:   # no such load (gravity off)
+            continue
+        ti = FD_STRAIN / np.abs(Ei).max()
+        for b in range(m):
+            db = FD_STRAIN / np.abs(H[:, :, b]).max()
+            A, B = ti * Ei, db * H[:, :, b]
+            d2 = (_first_piola(material, A + B) - _first_piola(material, A - B)
+                  - _first_piola(material, B - A) + _first_piola(material, -A - B))
+            D[i, :, b] = np.einsum("cq,cqa->a", d2 * w, H) / (4.0 * ti * db)
+    return 0.5 * (D + D.transpose(0, 2, 1))
