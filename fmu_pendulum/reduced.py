@@ -55,7 +55,12 @@ _Y4, _Y8 = COMPOSITIONS["yoshida4"], COMPOSITIONS["yoshida8"]
 _ETA4 = 0.005
 _ETA8 = 0.1
 _MAX_RIGID_STAGES = 100_000  # per elastic step; a torque that needs more is refused
-_MAX_SPIN_FRACTION = 0.2      # |ω|/Ω₁ above which the linearized elasticity is not trusted
+_MAX_SPIN_FRACTION = 0.5      # |ω|/Ω₁ above which the linearized elasticity is not trusted
+MAX_STATIC_DEFLECTION = 0.05  # static deflection under gravity / body length refused at init
+# deflection ratio ε beyond which steps are refused: measured θ error ≈ 2e-5 (ε/1.5e-3)^1.4 rad per
+# simulated second (benchmarks/results/reduced_flex.md), so 4e-3 ↔ 8e-5 rad/s (< 1e-4)
+DEFLECTION_LIMIT = 4e-3
+W_DRIVE = 10.0  # weight of the drive deflection in ε: it costs ~20x the θ error of gravity's
 
 
 class ReducedStepFailure(StepFailure):
@@ -91,6 +96,7 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
     # geometric stiffness alone, False = the linear body (for measurements)
     stiffening = True
     spin_fraction = _MAX_SPIN_FRACTION
+    deflection_limit = DEFLECTION_LIMIT
 
     def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
                  omega0: float = 0.0, n_modes: int = DEFAULT_N_MODES, mesh=None):
@@ -144,6 +150,11 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         # preloads per unit ω², sin θ, cos θ: centrifugal field, body-frame gravity x and y
         pre = np.column_stack([M @ X, np.concatenate([fy, 0 * fy]), f_grav])
         self._u_pre = solver.solve(pre)          # (n, 3) static responses with inertia relief
+        self._check_static_deflection(ns)
+        length = p.l_center + p.r_head
+        u_c, u_t = self._u_pre[:, 0], solver.solve(f_t)[:, 0]
+        self._defl_c = float(np.max(np.hypot(u_c[:ns], u_c[ns:]))) / length   # per (rad/s)²
+        self._defl_t = float(np.max(np.hypot(u_t[:ns], u_t[ns:]))) / length   # per N m
         if self.stiffening == "sid":
             KG = geometric_stiffness(self.mesh, ops.V, p, Phi, self._u_pre)
         elif self.stiffening:
@@ -153,6 +164,47 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         self._Kc, self._Kx, self._Ky = KG
         self._Kbase = np.zeros((self.m, self.m))
         self._diag = np.diag_indices(self.m)
+
+    def _check_static_deflection(self, ns: int):
+        """static_deflection [m]: the largest nodal displacement of the linear static response to
+        gravity, hanging or horizontal (0 with gravity off); ValueError when it exceeds
+        MAX_STATIC_DEFLECTION of the body length l_center + r_head: the linear elasticity this
+        model rests on no longer holds."""
+        u = self._u_pre[:, 1:]
+        self.static_deflection = float(np.max(np.hypot(u[:ns], u[ns:]))) if u.size else 0.0
+        length = self.p.l_center + self.p.r_head
+        self.static_deflection_ratio = self.static_deflection / length
+        if not self.static_deflection_ratio <= MAX_STATIC_DEFLECTION:
+            raise ValueError(
+                f"the body is too soft for the reduced (linear floating-frame) model: its static "
+                f"deflection under gravity would be {self.static_deflection:.3g} m, "
+                f"{100 * self.static_deflection_ratio:.3g} % of its length {length:.3g} m "
+                f"(limit {100 * MAX_STATIC_DEFLECTION:.3g} %, beyond linear elasticity); "
+                f"use fidelity full")
+
+    def deflection_ratio(self, omega: float | None = None, Mz: float | None = None) -> float:
+        """ε = (static deflection under gravity + ω² × centrifugal + W_DRIVE |Mz| × drive
+        deflection per unit load) / body length [-]: the size of the body-frame deformation this
+        model linearizes, at the current ω [rad/s] and held torque [N m] by default. Its measured θ error grows
+        with ε (docs/reduced.md); steps beyond `deflection_limit` are refused."""
+        om = self.omega if omega is None else omega
+        mz = self._s.Mz_last if Mz is None else Mz
+        return self.static_deflection_ratio + om * om * self._defl_c \
+            + W_DRIVE * abs(mz) * self._defl_t
+
+    @property
+    def spin_limit(self) -> float:
+        """The spin rate [rad/s] at which ε reaches `deflection_limit` with no torque (capped at
+        `spin_fraction` Ω₁): the largest |ω| this model accepts."""
+        room = max(0.0, self.deflection_limit - self.static_deflection_ratio)
+        return min(math.sqrt(room / self._defl_c), self.spin_fraction * self._Om[0])
+
+    def validity_margin(self, omega: float | None = None, Mz: float | None = None) -> float:
+        """1 − ε/deflection_limit and 1 − |ω|/spin_limit, the smaller: > 0 inside the validated
+        range, 0 at its edge (where the step is refused)."""
+        om = self.omega if omega is None else omega
+        return min(1.0 - self.deflection_ratio(om, Mz) / self.deflection_limit,
+                   1.0 - abs(om) / (self.spin_fraction * self._Om[0]))
 
     @staticmethod
     def _schedule(coeffs, n, h):
@@ -270,13 +322,15 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
                 work += self._dead_potential(th0, y0, Mz) - self._dead_potential(th1, y2, Mz)
         if not (math.isfinite(th1) and math.isfinite(L1) and math.isfinite(y2.sum())):
             raise ReducedStepFailure(f"non-finite state after a step of {dt!r} s with Mz={Mz!r}")
-        # the body-frame elasticity is linearized: centrifugal softening ω²/Ω₁² must stay small
-        # (at ω = Ω₁ the linear model loses its stiffness; steel would have failed long before)
+        # the body-frame elasticity is linearized: its measured error grows with the deflection
+        # ratio ε and with ω/Ω₁ (docs/reduced.md); beyond the validated range the step is refused
         omega = L1 / self._I0
-        if abs(omega) > self.spin_fraction * self._Om[0]:
+        if self.validity_margin(omega, Mz) < 0.0:
             raise ReducedStepFailure(
-                f"spin rate {omega:.4g} rad/s exceeds {_MAX_SPIN_FRACTION} of the first elastic "
-                f"frequency ({self._Om[0]:.4g} rad/s), beyond the linear floating-frame model")
+                f"spin rate {omega:.4g} rad/s with Mz = {Mz:.4g} N m: deflection ratio "
+                f"{self.deflection_ratio(omega, Mz):.3g} (limit {self.deflection_limit:.3g}) or "
+                f"|ω| above {self.spin_fraction} of the first elastic frequency "
+                f"({self._Om[0]:.4g} rad/s), outside the validated range of the reduced model")
         self._y = y2
         self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work)
         self.stats["steps"] += 1

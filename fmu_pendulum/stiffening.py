@@ -93,3 +93,4 @@ def stretch_stiffness(mesh, V, material, p, Phi: np.ndarray, responses: np.ndarr
                   - _first_piola(material, B - A) + _first_piola(material, -A - B))
             D[i, :, b] = np.einsum("cq,cqa->a", d2 * w, H) / (4.0 * ti * db)
     return 0.5 * (D + D.transpose(0, 2, 1))
+
