@@ -57,10 +57,11 @@ _ETA8 = 0.1
 _MAX_RIGID_STAGES = 100_000  # per elastic step; a torque that needs more is refused
 _MAX_SPIN_FRACTION = 0.5      # |ω|/Ω₁ above which the linearized elasticity is not trusted
 MAX_STATIC_DEFLECTION = 0.05  # static deflection under gravity / body length refused at init
-# deflection ratio ε beyond which steps are refused: measured θ error ≈ 2e-5 (ε/1.5e-3)^1.4 rad per
-# simulated second (benchmarks/results/reduced_flex.md), so 4e-3 ↔ 8e-5 rad/s (< 1e-4)
+# deflection ratio ε beyond which steps are refused (benchmarks/results/reduced_flex.md): the
+# measured θ error per simulated second is ≈ 2e-5 (ε/1.5e-3)^1.4 rad for gravity/centrifugal
+# deflection and reaches 1e-4 rad at a drive deflection of 2.5e-3, hence the limit and the weight
 DEFLECTION_LIMIT = 4e-3
-W_DRIVE = 10.0  # weight of the drive deflection in ε: it costs ~20x the θ error of gravity's
+W_DRIVE = 1.5   # weight of the drive deflection in ε (it bends the rod at the hinge)
 
 
 class ReducedStepFailure(StepFailure):
