@@ -71,7 +71,8 @@ def test_prestressed_frequency_rises_with_tension(small_swing):
 
 def test_energy_conserved_with_stiffening():
     """The preload terms enter the Lagrangian (inertia, gravity potential), so the total energy
-    stays the conserved one: release from π/2 for 1 s, measured drift 1e-6 of m g ℓ."""
+    stays the conserved one up to the splitting error: release from π/2 for 1 s at dt 0.01,
+    measured drift 2.0e-5 of m g ℓ (bound 1e-4, 5×)."""
     r = ReducedPendulum(VERY_SOFT, math.pi / 2)
     r.deflection_limit = math.inf
     e0 = r.energy()["total"]
