@@ -24,11 +24,15 @@ Time step (one of size h, torque held): Strang splitting E(h/2) ∘ R(h) ∘ E(h
      pendulum L̇ = T₀ + P_c cos θ + P_s sin θ, θ̇ = (L − qᵀGp)/(I(q) − |Gq|²), integrated by a
      symmetric Störmer–Verlet composition (Yoshida 4th or 8th order, sub-stepped so that the rate
      times the sub-step stays below a bound) -- exact when the torque is constant;
-  E: q, q̇ with θ, L frozen: the forced oscillators q̈ + Ω²q = f propagated exactly with the force f
-     held over the half step (cos/sin of Ω h/2 precomputed per step size), so the stiff modes are
-     neither amplified nor phase-distorted at any Ω h and a constant load gives the exact static
-     deflection (no impulse-method resonance).
-All matrices are constant; a step is a few dense products of size m plus scalar arithmetic.
+  E: q, q̇ with θ, L frozen: the oscillators q̈ + K(θ, ω) q = f with the pre-stressed stiffness
+     K = diag(Ω²) − ω² I + ω² D_c + sin θ D_x + cos θ D_y (centrifugal softening and the preload
+     stiffening of `fmu_pendulum.stiffening`) diagonalized (eigh, m × m) and propagated exactly
+     with the force f (slow loads, Coriolis) held over the half step, so no mode is amplified
+     or phase-distorted at any Ω h and a constant load gives the exact static deflection.
+The preload terms enter the Lagrangian too (inertia I(q) − qᵀD_c q, gravity potential
++ ½qᵀ(sin θ D_x + cos θ D_y)q). Validity: `deflection_ratio`, `validity_margin`, `spin_limit`
+(docs/reduced.md); a body whose static deflection under gravity exceeds 5 % of its length is
+refused at construction.
 """
 from __future__ import annotations
 
@@ -55,7 +59,7 @@ _Y4, _Y8 = COMPOSITIONS["yoshida4"], COMPOSITIONS["yoshida8"]
 _ETA4 = 0.005
 _ETA8 = 0.1
 _MAX_RIGID_STAGES = 100_000  # per elastic step; a torque that needs more is refused
-_MAX_SPIN_FRACTION = 0.5      # |ω|/Ω₁ above which the linearized elasticity is not trusted
+_MAX_SPIN_FRACTION = 0.5      # |ω|/Ω₁ above which steps are refused (beyond the measured range)
 MAX_STATIC_DEFLECTION = 0.05  # static deflection under gravity / body length refused at init
 # deflection ratio ε beyond which steps are refused (benchmarks/results/reduced_flex.md): the
 # measured θ error per simulated second is ≈ 2e-5 (ε/1.5e-3)^1.4 rad for gravity/centrifugal
