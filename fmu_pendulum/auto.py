@@ -8,14 +8,19 @@ is 10²–10³ times dearer. So:
 * at initialization: rigid if gravity is off, a torque bound `Mz_max` is given and the body's
   elastic rotation at that torque (first mode's quasi-static tip deflection over the arm) is
   below theta_tol/10 (the rigid ODE is then accurate and, without gravity, a closed form);
-  otherwise reduced if its model accepts the body (the static-deflection check at its build),
-  else full;
-* during the run, reduced → full before a step whose peak spin rate (ω and the rigid α over the
-  step) would pass HANDOVER × the reduced model's spin limit, or when a reduced step fails; the
-  displacement field is mapped exactly (rotation + modal shapes, `ReducedPendulum.global_fields`);
-* full → reduced once the peak spin rate has stayed below HAND_BACK × the limit for CALM_TIME
-  and the field projected on the modal basis (`ReducedPendulum.state_from_fields`) keeps the
-  elastic energy to HAND_BACK_ENERGY (a body still ringing outside the basis stays full).
+  otherwise reduced if its model accepts the body (the static-deflection check at its build) and
+  the body at rest uses at most HANDOVER of its validated range, else full; a body whose linear
+  static sag exceeds ABSURD_SAG of its length (E = 1e3 Pa: 95 times its length) is refused with
+  the reason;
+* during the run, reduced → full before a step that would use more than HANDOVER of the reduced
+  model's validated range (`ReducedPendulum.validity_margin` at the step's peak spin rate — ω
+  and the rigid α over the step — and torque: the deformation it linearizes and its spin
+  limit, the range where its measured θ error stays below 1e-4 rad per simulated second), or
+  when a reduced step fails; the displacement field is mapped exactly (rotation + modal shapes,
+  `handover.reduced_fields`);
+* full → reduced once the steps have stayed within HAND_BACK of that range for CALM_TIME and the
+  field projected on the modal basis (`handover.reduced_state`) keeps the elastic
+  energy to HAND_BACK_ENERGY (a body still ringing outside the basis stays full).
 
 Every hand-over is recorded in `events` as (time [s], from, to, reason) — the FMU logs them at
 Info level. The state is (active model, its state, the time since when the motion is calm), so
@@ -27,14 +32,16 @@ import math
 from dataclasses import dataclass
 
 from .errors import StepFailure
+from .handover import reduced_fields, reduced_state
 from .params import PendulumParams
 from .stepping import check_initial, check_inputs, check_positive
 
-HANDOVER = 0.8      # reduced → full above this fraction of the reduced model's spin limit
-HAND_BACK = 0.5     # full → reduced below this fraction ...
+HANDOVER = 0.8      # reduced → full above this share of the reduced model's validated range
+HAND_BACK = 0.5     # full → reduced below this share ...
 CALM_TIME = 0.2     # ... held for this long [s]
-HAND_BACK_ENERGY = 0.05  # ... if the projected state's energy is off by less than this share
+HAND_BACK_ENERGY = 0.25  # ... if the projected state's energy is off by less than this share
                          # of the elastic energy
+ABSURD_SAG = 0.5    # refuse a body whose linear static sag exceeds this share of its length
 ACTIVE_CODES = {"rigid": 0, "reduced": 1, "full": 2}
 _DELEGATED = frozenset(("t", "theta", "omega", "alpha", "energy", "angular_momentum",
                         "max_von_mises", "tip_deflection", "root_strain"))
@@ -52,7 +59,7 @@ class AutoPendulum:
 
     def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0,
                  options=None, theta_tol: float = 1e-4, Mz_max: float = 0.0):
-        from .reduced import ReducedPendulum
+        from .reduced import ReducedPendulum, TooSoftForReduced
         self.p = params.validate()
         self.theta0, self.omega0 = check_initial(theta0, omega0)
         self.theta_tol = check_positive("theta_tol", theta_tol)
@@ -63,9 +70,16 @@ class AutoPendulum:
         self.models = {}
         self.events: list[tuple[float, str, str, str]] = []
         try:
-            self.models["reduced"] = ReducedPendulum(self.p, self.theta0, self.omega0)
-            self.initial, why = "reduced", "the reduced model accepts the body"
-        except ValueError as e:
+            red = self.models["reduced"] = ReducedPendulum(self.p, self.theta0, self.omega0)
+            used = 1.0 - red.validity_margin(self.omega0, 0.0)
+            self.initial, why = ("reduced", "the reduced model accepts the body") \
+                if used <= HANDOVER else ("full", f"the body at rest uses {used:.2g} of the "
+                                          f"reduced model's validated range")
+        except TooSoftForReduced as e:
+            if e.ratio > ABSURD_SAG:
+                raise ValueError(f"fidelity auto refuses the body: its linear static deflection "
+                                 f"is {e.ratio:.3g} times its length (more than {ABSURD_SAG:g}), "
+                                 f"where no model of this FMU applies ({e})") from None
             self.initial, why = "full", f"the reduced model refuses the body ({e})"
         if self.initial == "reduced" and self._rigid_suffices():
             self.initial, why = "rigid", (f"gravity off and the elastic rotation at Mz_max = "
@@ -150,9 +164,11 @@ class AutoPendulum:
         if self._active == "reduced":
             red = self.models["reduced"]
             rate = self._peak_rate(Mz, H)
-            if rate > HANDOVER * red.spin_limit:
-                self._to_full(f"peak spin rate {rate:.4g} rad/s over the step passes "
-                              f"{HANDOVER:g} of the reduced model's limit {red.spin_limit:.4g}")
+            used = 1.0 - red.validity_margin(rate, Mz)
+            if used > HANDOVER:
+                self._to_full(f"the step (peak spin rate {rate:.4g} rad/s, Mz {Mz:.4g} N m) "
+                              f"would use {used:.2g} of the reduced model's validated range "
+                              f"(limit {HANDOVER:g}; spin limit {red.spin_limit:.4g} rad/s)")
             else:
                 try:
                     red.advance(Mz, H, dt_max)
@@ -172,7 +188,7 @@ class AutoPendulum:
     def _to_full(self, reason: str):
         red, full = self.models["reduced"], self._model("full")
         rs = red.get_state()
-        u, v = red.global_fields()
+        u, v = reduced_fields(red)
         fs = full.state_from_fields(rs.t, rs.theta, u, v, rs.Mz_last, rs.work)
         full.set_state(fs)
         self.events.append((rs.t, "reduced", "full", reason))
@@ -183,15 +199,15 @@ class AutoPendulum:
         if red is None:
             return
         full = self.models["full"]
-        if self._peak_rate(Mz, H) >= HAND_BACK * red.spin_limit:
+        if 1.0 - red.validity_margin(self._peak_rate(Mz, H), Mz) >= HAND_BACK:
             self._calm_since = math.inf
             return
         self._calm_since = min(self._calm_since, full.t)
         if full.t - self._calm_since < CALM_TIME:
             return
         fs = full.get_state()
-        rs = red.state_from_fields(fs.t, fs.theta, fs.u[: full.nV], fs.v[: full.nV],
-                                   full.angular_momentum(), fs.Mz_last, fs.work)
+        rs = reduced_state(red, fs.t, fs.theta, fs.u[: full.nV], fs.v[: full.nV],
+                           full.angular_momentum(), fs.Mz_last, fs.work)
         red.set_state(rs)
         # the projection must carry the elastic motion: its energy error against the full
         # field's elastic energy (strain + kinetic beyond the rigid rotation's ½ ω L)
@@ -201,7 +217,7 @@ class AutoPendulum:
         if mismatch > HAND_BACK_ENERGY * max(elastic, 1e-12):
             return
         self.events.append((fs.t, "full", "reduced",
-                            f"spin rate below {HAND_BACK:g} of the reduced model's limit "
-                            f"for {CALM_TIME:g} s and the modal basis carries the elastic "
-                            f"motion (energy error {mismatch / max(elastic, 1e-12):.2g})"))
+                            f"the steps used less than {HAND_BACK:g} of the reduced model's "
+                            f"validated range for {CALM_TIME:g} s and the modal basis carries "
+                            f"the elastic motion (energy error {mismatch / max(elastic, 1e-12):.2g})"))
         self._active, self._calm_since = "reduced", math.inf

@@ -24,11 +24,15 @@ Time step (one of size h, torque held): Strang splitting E(h/2) ∘ R(h) ∘ E(h
      pendulum L̇ = T₀ + P_c cos θ + P_s sin θ, θ̇ = (L − qᵀGp)/(I(q) − |Gq|²), integrated by a
      symmetric Störmer–Verlet composition (Yoshida 4th or 8th order, sub-stepped so that the rate
      times the sub-step stays below a bound) -- exact when the torque is constant;
-  E: q, q̇ with θ, L frozen: the forced oscillators q̈ + Ω²q = f propagated exactly with the force f
-     held over the half step (cos/sin of Ω h/2 precomputed per step size), so the stiff modes are
-     neither amplified nor phase-distorted at any Ω h and a constant load gives the exact static
-     deflection (no impulse-method resonance).
-All matrices are constant; a step is a few dense products of size m plus scalar arithmetic.
+  E: q, q̇ with θ, L frozen: the oscillators q̈ + K(θ, ω) q = f with the pre-stressed stiffness
+     K = diag(Ω²) − ω² I + ω² D_c + sin θ D_x + cos θ D_y (centrifugal softening and the preload
+     stiffening of `fmu_pendulum.stiffening`) diagonalized (eigh, m × m) and propagated exactly
+     with the force f (slow loads, Coriolis) held over the half step, so no mode is amplified
+     or phase-distorted at any Ω h and a constant load gives the exact static deflection.
+The preload terms enter the Lagrangian too (inertia I(q) − qᵀD_c q, gravity potential
++ ½qᵀ(sin θ D_x + cos θ D_y)q). Validity: `deflection_ratio`, `validity_margin`, `spin_limit`
+(docs/reduced.md); a body whose static deflection under gravity exceeds 5 % of its length is
+refused at construction.
 """
 from __future__ import annotations
 
@@ -41,20 +45,35 @@ from .errors import StepFailure
 from .geometry import make_mesh
 from .linear import assemble
 from .material import NeoHookean
-from .modes import ModalBasis, compute_basis
+from .modes import ModalBasis, _ConstrainedSolver, compute_basis, frame_constraints
 from .params import PendulumParams
 from .rigid import RigidProperties
 from .stepping import COMPOSITIONS, SteppedModel, check_initial
+from .stiffening import geometric_stiffness, stretch_stiffness
 from .stress import FieldOutputs
 
-DEFAULT_N_MODES = 4
+DEFAULT_N_MODES = 8  # tip deflection converged to 0.6 % on very_soft (4: 5.9 %, 12: 0.5 %)
 # rigid sub-flow: Störmer–Verlet composed by Yoshida to 4th or 8th order
 _Y4, _Y8 = COMPOSITIONS["yoshida4"], COMPOSITIONS["yoshida8"]
 # sub-step bounds on (rate × sub-step): measured global θ error on the swing ≲ 1e-10 rad per s
 _ETA4 = 0.005
 _ETA8 = 0.1
 _MAX_RIGID_STAGES = 100_000  # per elastic step; a torque that needs more is refused
-_MAX_SPIN_FRACTION = 0.2      # |ω|/Ω₁ above which the linearized elasticity is not trusted
+_MAX_SPIN_FRACTION = 0.5      # |ω|/Ω₁ above which steps are refused (beyond the measured range)
+MAX_STATIC_DEFLECTION = 0.05  # static deflection under gravity / body length refused at init
+# deflection ratio ε beyond which steps are refused (benchmarks/results/reduced_flex.md): the
+# measured θ error per simulated second is ≈ 2e-5 (ε/1.5e-3)^1.4 rad for gravity/centrifugal
+# deflection and reaches 1e-4 rad at a drive deflection of 2.5e-3, hence the limit and the weight
+DEFLECTION_LIMIT = 4e-3
+W_DRIVE = 1.5   # weight of the drive deflection in ε (it bends the rod at the hinge)
+
+
+class TooSoftForReduced(ValueError):
+    """The body's linear static deflection (`ratio` of its length) is beyond this model."""
+
+    def __init__(self, ratio: float, message: str):
+        super().__init__(message)
+        self.ratio = ratio
 
 
 class ReducedStepFailure(StepFailure):
@@ -86,6 +105,12 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
     shapes (torque traction, body-frame gravity, centrifugal, rotated traction for a fixed load).
     """
 
+    # preload stiffening (stiffening.py): True = stretch_stiffness (default), "sid" = the SID
+    # geometric stiffness alone, False = the linear body (for measurements)
+    stiffening = True
+    spin_fraction = _MAX_SPIN_FRACTION
+    deflection_limit = DEFLECTION_LIMIT
+
     def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
                  omega0: float = 0.0, n_modes: int = DEFAULT_N_MODES, mesh=None):
         self.p = (params or PendulumParams()).validate()
@@ -98,7 +123,6 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         self.ops = assemble(self.mesh, self.p)
         self._precompute(int(n_modes))
         self.stats = {"steps": 0, "rigid_stages": 0}
-        self._props = {}
         self._schedules = {}
         self.reset()
 
@@ -115,7 +139,8 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
             loads += [ops.f_grav, perp(ops.f_grav)]
         if not p.follower:
             loads.append(perp(f_t))                # dead load seen from the rotating frame
-        self.modes: ModalBasis = compute_basis(ops, n_modes, loads)
+        solver = _ConstrainedSolver(ops, frame_constraints(ops))
+        self.modes: ModalBasis = compute_basis(ops, n_modes, loads, solver)
         Phi = self.modes.Phi
         self.m = Phi.shape[1]
         self._loads_at = 3 * self.m  # offset of (cx·q, cy·q, t_q·q, j_q·q, a·q) in the extended vector
@@ -135,37 +160,65 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         self._Fm = np.column_stack([self._cx, self._cy, self._tq, -self._jq, self._a])
         self._Cg = np.vstack([self._G, self._cx, self._cy, self._tq, self._jq, self._a])
         self._f_t, self._f_grav = f_t, f_grav
+        # preloads per unit ω², sin θ, cos θ: centrifugal field, body-frame gravity x and y
+        pre = np.column_stack([M @ X, np.concatenate([fy, 0 * fy]), f_grav])
+        self._u_pre = solver.solve(pre)          # (n, 3) static responses with inertia relief
+        self._check_static_deflection(ns)
+        length = p.l_center + p.r_head
+        u_c, u_t = self._u_pre[:, 0], solver.solve(f_t)[:, 0]
+        self._defl_c = float(np.max(np.hypot(u_c[:ns], u_c[ns:]))) / length   # per (rad/s)²
+        self._defl_t = float(np.max(np.hypot(u_t[:ns], u_t[ns:]))) / length   # per N m
+        if self.stiffening == "sid":
+            KG = geometric_stiffness(self.mesh, ops.V, p, Phi, self._u_pre)
+        elif self.stiffening:
+            KG = stretch_stiffness(self.mesh, ops.V, self.material, p, Phi, self._u_pre)
+        else:
+            KG = np.zeros((3, self.m, self.m))
+        self._Kc, self._Kx, self._Ky = KG
+        self._Kbase = np.zeros((self.m, self.m))
+        self._diag = np.diag_indices(self.m)
 
-    def _propagator(self, tau: float):
-        """Exact flow of q̈ + Ω²q = f over τ for f held constant, as one matrix on an extended
-        vector: y₁ = W [y; z; ω² y; 2ω y], y = [q; q̇], z = (sin θ, cos θ, Mz_c, Mz_s, ω²), with
-        f = Fm z + ω² q + 2ω G q̇ (slow loads, centrifugal softening, Coriolis)."""
-        W = self._props.get(tau)
-        if W is None:
-            c, s = np.cos(self._Om * tau), np.sin(self._Om * tau)
-            m = self.m
-            idx = np.arange(m)
-            Pm = np.zeros((2 * m, 2 * m))
-            Pm[idx, idx] = c
-            Pm[idx, m + idx] = s / self._Om
-            Pm[m + idx, idx] = -self._Om * s
-            Pm[m + idx, m + idx] = c
-            Q = np.concatenate([(1.0 - c) / self._Om2, s / self._Om])[:, None]  # (2m, 1)
+    def _check_static_deflection(self, ns: int):
+        """static_deflection [m]: the largest nodal displacement of the linear static response to
+        gravity, hanging or horizontal (0 with gravity off); ValueError when it exceeds
+        MAX_STATIC_DEFLECTION of the body length l_center + r_head: the linear elasticity this
+        model rests on no longer holds."""
+        u = self._u_pre[:, 1:]
+        self.static_deflection = float(np.max(np.hypot(u[:ns], u[ns:]))) if u.size else 0.0
+        length = self.p.l_center + self.p.r_head
+        self.static_deflection_ratio = self.static_deflection / length
+        if not self.static_deflection_ratio <= MAX_STATIC_DEFLECTION:
+            raise TooSoftForReduced(
+                self.static_deflection_ratio,
+                f"the body is too soft for the reduced (linear floating-frame) model: its static "
+                f"deflection under gravity would be {self.static_deflection:.3g} m, "
+                f"{100 * self.static_deflection_ratio:.3g} % of its length {length:.3g} m "
+                f"(limit {100 * MAX_STATIC_DEFLECTION:.3g} %, beyond linear elasticity); "
+                f"use fidelity full")
 
-            def both(A):  # diag(Q) [A; A]: a force A·(…) moves q and q̇
-                return Q * np.vstack([A, A])
-            Qc = np.zeros((2 * m, 2 * m))
-            Qc[:, :m] = both(np.eye(m))
-            Qg = np.zeros((2 * m, 2 * m))
-            Qg[:, m:] = both(self._G)
-            W = np.hstack([Pm, both(self._Fm), Qc, Qg])
-            # extra output rows: Cg q₁ = (Gq, cx·q, cy·q, t_q·q, j_q·q, a·q), what the next
-            # sub-flow needs, for the price of the same matrix-vector product
-            W = np.vstack([W, self._Cg @ W[:m]])
-            if len(self._props) >= 8:    # variable step sizes must not grow this forever
-                self._props.pop(next(iter(self._props)))
-            self._props[tau] = W
-        return W
+    def deflection_ratio(self, omega: float | None = None, Mz: float | None = None) -> float:
+        """ε = (static deflection under gravity + ω² × centrifugal + W_DRIVE |Mz| × drive
+        deflection per unit load) / body length [-]: the size of the body-frame deformation this
+        model linearizes, at the current ω [rad/s] and held torque [N m] by default. Its measured θ error grows
+        with ε (docs/reduced.md); steps beyond `deflection_limit` are refused."""
+        om = self.omega if omega is None else omega
+        mz = self._s.Mz_last if Mz is None else Mz
+        return self.static_deflection_ratio + om * om * self._defl_c \
+            + W_DRIVE * abs(mz) * self._defl_t
+
+    @property
+    def spin_limit(self) -> float:
+        """The spin rate [rad/s] at which ε reaches `deflection_limit` with no torque (capped at
+        `spin_fraction` Ω₁): the largest |ω| this model accepts."""
+        room = max(0.0, self.deflection_limit - self.static_deflection_ratio)
+        return min(math.sqrt(room / self._defl_c), self.spin_fraction * self._Om[0])
+
+    def validity_margin(self, omega: float | None = None, Mz: float | None = None) -> float:
+        """1 − ε/deflection_limit and 1 − |ω|/spin_limit, the smaller: > 0 inside the validated
+        range, 0 at its edge (where the step is refused)."""
+        om = self.omega if omega is None else omega
+        return min(1.0 - self.deflection_ratio(om, Mz) / self.deflection_limit,
+                   1.0 - abs(om) / (self.spin_fraction * self._Om[0]))
 
     @staticmethod
     def _schedule(coeffs, n, h):
@@ -211,8 +264,13 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         return self._s.theta
 
     def _inertia(self, q) -> float:
-        """I(q) = (X + Φq)ᵀ M (X + Φq), inertia about the pivot [kg m²]."""
-        return self._I0 + float(q @ (2.0 * self._a + q))
+        """I(q) = (X + Φq)ᵀ M (X + Φq) − qᵀK_G,c q, inertia about the pivot [kg m²] (the last
+        term: the second-order shortening, stiffening.py)."""
+        return self._I0 + float(q @ (2.0 * self._a + q - self._Kc @ q))
+
+    def _second_order(self, q):
+        """(qᵀK_G,c q, qᵀK_G,x q, qᵀK_G,y q): the preload terms of the Lagrangian (stiffening.py)."""
+        return float(q @ (self._Kc @ q)), float(q @ (self._Kx @ q)), float(q @ (self._Ky @ q))
 
     def _frame_rate(self, L, q, v) -> float:
         return (L - float(q @ (self._G @ v))) / self._inertia(q)
@@ -248,8 +306,9 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
 
     def _gravity_energy(self, th, q) -> float:
         """−f_gravᵀ x, zero at the pivot height, as in the full model [J]."""
-        Sx = self._gx + float(self._cx @ q)
-        Sy = self._gy + float(self._cy @ q)
+        _, kx, ky = self._second_order(q)
+        Sx = self._gx + float(self._cx @ q) - 0.5 * kx
+        Sy = self._gy + float(self._cy @ q) - 0.5 * ky
         return -(math.sin(th) * Sx + math.cos(th) * Sy)
 
     def elastic_displacement(self) -> np.ndarray:
@@ -260,45 +319,20 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         """Global displacement R(θ)(X + Φq) − X as coefficients on the vector space (n,) [m]."""
         return rotate_by(self.ops.X + self.elastic_displacement(), self.theta) - self.ops.X
 
-    # ------------------------------------------------------------------ hand-over (auto.py)
     @property
-    def spin_limit(self) -> float:
-        """Largest spin rate |ω| [rad/s] this model accepts (module constant × Ω₁)."""
-        return _MAX_SPIN_FRACTION * float(self._Om[0])
-
-    def global_fields(self) -> tuple[np.ndarray, np.ndarray]:
-        """(u, v): global displacement R(θ)(X + Φq) − X [m] and velocity
-        R(θ)(Φq̇) + θ̇ J R(θ)(X + Φq) [m/s] as coefficient vectors (n,)."""
+    def frame_rate(self) -> float:
+        """θ̇ of the body frame [rad/s] (handover.py maps states through it)."""
         m = self.m
-        q, qd = self._y[:m], self._y[m:2 * m]
-        Y = self.ops.X + self.modes.Phi @ q
-        rate = self._frame_rate(self._s.L, q, qd)
-        v = rotate_by(self.modes.Phi @ qd + rate * perp(Y), self.theta)
-        return rotate_by(Y, self.theta) - self.ops.X, v
-
-    def state_from_fields(self, t: float, theta: float, u: np.ndarray, v: np.ndarray,
-                          L: float, Mz_last: float, work: float) -> ReducedState:
-        """The reduced state closest to a global field (u, v) at the frame angle θ (the best-fit
-        proxy): the co-rotated deformation and its rate projected M-orthogonally on the basis,
-        the angular momentum L kept exactly. Returns it with the residual of the projection."""
-        X, M, Phi = self.ops.X, self.ops.M, self.modes.Phi
-        ub = rotate_by(X + u, -theta) - X
-        vb = rotate_by(v, -theta)
-        s = M @ perp(X)                              # mean-axis row: sᵀ u_e = 0
-        rate = float(s @ vb) / float(s @ perp(X + ub))
-        q = Phi.T @ (M @ ub)
-        qd = Phi.T @ (M @ (vb - rate * perp(X + ub)))
-        return ReducedState(t, theta, L, q, qd, Mz_last, work)
+        return self._frame_rate(self._s.L, self._y[:m], self._y[m:2 * m])
 
     # ------------------------------------------------------------------ stepping
     def _step(self, Mz: float, dt: float):
         """One Strang step of dt [s] with the torque Mz [N m] held (module docstring)."""
         st = self._s
-        W = self._propagator(0.5 * dt)
         th0, L0, y0 = st.theta, st.L, self._y
-        y1 = self._elastic(y0, th0, L0, Mz, W)
+        y1 = self._elastic(y0, th0, L0, Mz, 0.5 * dt)
         th1, L1 = self._rigid(th0, L0, y1, Mz, dt)
-        y2 = self._elastic(y1, th1, L1, Mz, W)
+        y2 = self._elastic(y1, th1, L1, Mz, 0.5 * dt)
         work = st.work
         if Mz != 0.0:
             la = self._loads_at
@@ -308,39 +342,61 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
                 work += self._dead_potential(th0, y0, Mz) - self._dead_potential(th1, y2, Mz)
         if not (math.isfinite(th1) and math.isfinite(L1) and math.isfinite(y2.sum())):
             raise ReducedStepFailure(f"non-finite state after a step of {dt!r} s with Mz={Mz!r}")
-        # the body-frame elasticity is linearized: centrifugal softening ω²/Ω₁² must stay small
-        # (at ω = Ω₁ the linear model loses its stiffness; steel would have failed long before)
+        # the body-frame elasticity is linearized: its measured error grows with the deflection
+        # ratio ε and with ω/Ω₁ (docs/reduced.md); beyond the validated range the step is refused
         omega = L1 / self._I0
-        if abs(omega) > _MAX_SPIN_FRACTION * self._Om[0]:
+        if self.validity_margin(omega, Mz) < 0.0:
             raise ReducedStepFailure(
-                f"spin rate {omega:.4g} rad/s exceeds {_MAX_SPIN_FRACTION} of the first elastic "
-                f"frequency ({self._Om[0]:.4g} rad/s), beyond the linear floating-frame model")
+                f"spin rate {omega:.4g} rad/s with Mz = {Mz:.4g} N m: deflection ratio "
+                f"{self.deflection_ratio(omega, Mz):.3g} (limit {self.deflection_limit:.3g}) or "
+                f"|ω| above {self.spin_fraction} of the first elastic frequency "
+                f"({self._Om[0]:.4g} rad/s), outside the validated range of the reduced model")
         self._y = y2
         self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work)
         self.stats["steps"] += 1
 
-    def _elastic(self, y, th, L, Mz, W):
-        """E(h/2): exact oscillator flow with the body-frame force held at its start value.
+    def _elastic(self, y, th, L, Mz, tau):
+        """E(τ): exact flow of q̈ + K(θ, L) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇ held.
 
-        y is the extended vector [q; q̇; Gq; cx·q; cy·q; t_q·q; j_q·q; a·q]. The force needs the
-        frame rate only to first order in q (its error would be a relative O(q) change of an
-        O(q) force), so ω = L/(I₀ + 2aᵀq) here."""
-        m2 = 2 * self.m
+        K = diag(Ω²) + ω²(K_G,c − I) + sin θ K_G,x + cos θ K_G,y is the stiffness with the
+        centrifugal softening and the preload stiffening (stiffening.py) at the frozen θ and ω,
+        diagonalized per half step (eigh, m × m); no stiffness term is explicit (a held
+        stiffness δ amplifies by 1 + δ/Ω²·(1 − cos Ωτ) per half step: measured unstable on
+        very_soft). The frame rate is needed to first order in q: ω = L/(I₀ + 2aᵀq) (with L/I₀
+        the tip error on very_soft grows from 11 to 13 %).
+        y is the extended vector [q; q̇; Gq; cx·q; cy·q; t_q·q; j_q·q; a·q]."""
+        m = self.m
         om = L / (self._I0 + 2.0 * float(y[-1]))
+        c, s = math.cos(th), math.sin(th)
         om2 = om * om
-        yy = y[:m2]
-        if self.p.follower:
-            z = (math.sin(th), math.cos(th), Mz, 0.0, om2)
-        else:
-            c, s = math.cos(th), math.sin(th)
-            z = (s, c, Mz * c, Mz * s, om2)
-        return W @ np.concatenate((yy, z, om2 * yy, (2.0 * om) * yy))
+        z = np.array((s, c, Mz, 0.0, om2) if self.p.follower else (s, c, Mz * c, Mz * s, om2))
+        lam, V, w, cw, sw = self._oscillators(th, om2, tau)
+        q, v = y[:m], y[m:2 * m]
+        qh, vh = V.T @ q, V.T @ v
+        qs = (V.T @ (self._Fm @ z + (2.0 * om) * (self._G @ v))) / lam   # static deflection
+        dq = qh - qs
+        q1 = V @ (qs + cw * dq + (sw / w) * vh)
+        v1 = V @ (cw * vh - (w * sw) * dq)
+        return np.concatenate((q1, v1, self._Cg @ q1))
+
+    def _oscillators(self, th, om2, tau):
+        """Eigen-decomposition (λ, V) of K(θ, ω²), its frequencies w and cos/sin(w τ)."""
+        K = self._Kbase + om2 * self._Kc + math.sin(th) * self._Kx + math.cos(th) * self._Ky
+        K[self._diag] += self._Om2 - om2
+        lam, V = np.linalg.eigh(K)
+        if not lam[0] > 0.0:
+            raise ReducedStepFailure(
+                f"the pre-stressed body lost its stiffness (lowest eigenvalue {lam[0]:.4g} rad²/s² "
+                f"at ω² = {om2:.4g} rad²/s², θ = {th:.4g} rad): buckling, beyond this model")
+        w = np.sqrt(lam)
+        return lam, V, w, np.cos(w * tau), np.sin(w * tau)
 
     def _torque_coefficients(self, y, Mz):
         """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m]
         (y the extended vector)."""
         cxq, cyq, tqq, jqq = y[self._loads_at:self._loads_at + 4].tolist()
-        Sx, Sy = self._gx + cxq, self._gy + cyq
+        _, kx, ky = self._second_order(y[:self.m])
+        Sx, Sy = self._gx + cxq - 0.5 * kx, self._gy + cyq - 0.5 * ky
         if self.p.follower:
             return Mz, Sx, -Sy
         return 0.0, Sx + Mz * (1.0 - jqq), -Sy - Mz * tqq
@@ -357,7 +413,7 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         m = self.m
         q, v, Gq = y[:m], y[m:2 * m], y[2 * m:3 * m]
         gv, gg = float(Gq @ v), float(Gq @ Gq)
-        Iq = self._I0 + 2.0 * float(y[-1]) + float(q @ q)
+        Iq = self._I0 + 2.0 * float(y[-1]) + float(q @ (q - self._Kc @ q))
         om0 = (L + gv) / Iq
         c = -gv + om0 * gg
         iJ = 1.0 / (Iq - gg)

@@ -1,8 +1,9 @@
 """Fidelity auto in process: the initial choice, hand-overs both ways, replay across them.
 
-Body: E = 1e7 Pa (first mode ≈ 6.5 Hz, so the reduced model's spin limit is ≈ 8 rad/s), gravity
-off, coarse mesh maxh 0.06. The run is spun up by 0.5 N m for 0.8 s (past the limit: auto hands
-over to the full model), braked by −0.5 N m for 0.8 s and then left (calm: auto hands back).
+Body: E = 1e8 Pa (first mode ≈ 20 Hz), gravity off, coarse mesh maxh 0.06. The run is driven by
+0.1 N m for 0.3 s (19 % of the reduced model's validated range), then 0.6 N m for 0.2 s (110 %:
+auto hands over to the full model before the step) and then left (calm: auto hands back once the
+modal basis carries the elastic motion, 0.2 s later).
 """
 import math
 
@@ -13,16 +14,16 @@ from fmu_pendulum import PendulumParams
 from fmu_pendulum.auto import HAND_BACK, AutoPendulum
 from fmu_pendulum.fidelity import decode_state, encode_state, make_model
 
-P = PendulumParams(E=1e7, maxh=0.06, gravity=False)
+P = PendulumParams(E=1e8, maxh=0.06, gravity=False)
 H = 0.01
 
 
-N = 200
+N = 120
 
 
 def torque(m, t):
-    """+0.5 N m for 0.8 s, −0.5 N m for 0.8 s, then nothing."""
-    return 0.5 if t < 0.8 - 1e-9 else -0.5 if t < 1.6 - 1e-9 else 0.0
+    """0.1 N m for 0.3 s, 0.6 N m for 0.2 s, then nothing."""
+    return 0.1 if t < 0.3 - 1e-9 else 0.6 if t < 0.5 - 1e-9 else 0.0
 
 
 def run(m, n, record=None):
@@ -38,7 +39,7 @@ def run(m, n, record=None):
 @pytest.fixture(scope="module")
 def runs():
     auto = AutoPendulum(P)
-    record = {50: None, 190: None}
+    record = {29: None, 100: None}
     traj = run(auto, N, record)
     full = make_model("full", P)
     ref = run(full, N)
@@ -52,27 +53,25 @@ def test_hands_over_to_full_above_the_spin_limit_and_back_when_calm(runs):
     assert ("reduced", "full") in kinds and ("full", "reduced") in kinds
     t_up = next(t for t, old, new, _ in auto.events if new == "full")
     t_back = next(t for t, old, new, _ in auto.events if new == "reduced" and old == "full")
-    assert 0.5 < t_up < 0.65                      # 0.8 × 8.2 rad/s reached at ≈ 0.58 s
-    # back only after the rate stayed below HAND_BACK × limit for CALM_TIME
-    assert 1.5 < t_back < 1.95
+    assert t_up == pytest.approx(0.3)             # the 0.6 N m step is beyond the range
+    # back only after CALM_TIME within HAND_BACK of the range (and the energy check)
+    assert 0.7 <= t_back < 0.9
     assert traj[-1][2] == "reduced"
-    assert abs(traj[-1][1]) < HAND_BACK * auto.models["reduced"].spin_limit
+    assert auto.models["reduced"].validity_margin() > 1 - HAND_BACK
 
 
 def test_auto_follows_the_full_model(runs):
     _, traj, ref, _ = runs
     th = np.array([r[0] for r in traj])
     th_ref = np.array([r[0] for r in ref])
-    # measured 1.28e-2 rad: the reduced model's own error on this very soft, torque-driven body
-    # before the hand-over (7e-3 rad at 0.4 s: the hinge traction strains the rod root by ≈ 3 %,
-    # beyond the linear floating frame), carried on by the full model after it
-    assert np.max(np.abs(th - th_ref)) <= 1.5e-2
+    # measured 1.36e-5 rad over the 1.2 s, within the default theta_tol 1e-4 rad
+    assert np.max(np.abs(th - th_ref)) <= 3e-5
 
 
-@pytest.mark.parametrize("k", [50, 190])
+@pytest.mark.parametrize("k", [29, 100])
 def test_state_replays_bit_for_bit_across_hand_overs(runs, k):
-    """From a serialized state just before the first hand-over (k = 50: the continuation
-    crosses both hand-overs) and after the hand-back (190), in a NEW instance: the continuation
+    """From a serialized state just before the first hand-over (k = 29: the continuation
+    crosses both hand-overs) and after the hand-back (100), in a NEW instance: the continuation
     is identical to the bit."""
     _, traj, _, record = runs
     fresh = AutoPendulum(P)
@@ -98,6 +97,10 @@ def test_rigid_is_chosen_without_gravity_under_a_small_torque_bound():
     assert AutoPendulum(stiff).active == "reduced"                     # no bound given
     assert AutoPendulum(stiff.with_(gravity=True), Mz_max=1.0).active == "reduced"
     assert AutoPendulum(P, Mz_max=1e3).active == "reduced"             # soft: elastic rotation
+    very_soft = PendulumParams(E=1e7, maxh=0.06)
+    assert AutoPendulum(very_soft).active == "full"    # hanging at rest beyond the valid range
+    with pytest.raises(ValueError, match="refuses the body"):
+        AutoPendulum(PendulumParams(E=1e3, maxh=0.06))   # sags by 95 times its length
 
 
 def test_bad_settings_are_refused():

@@ -95,7 +95,8 @@ def test_alpha_is_the_rigid_value_up_to_the_elastic_correction(model):
     model.step(0.2, 1e-3)
     # measured 3.4e-8 relative (the elastic correction); bound 2x (was 1e-5)
     print(f"α rel {abs(model.alpha / model.rigid.alpha(model.theta, 0.2) - 1):.3e}")
-    assert math.isclose(model.alpha, model.rigid.alpha(model.theta, 0.2), rel_tol=7e-8)
+    # re-measured on the rod-width mesh and the stiffened 8-mode reduced model (issues 10, 11): 1.0e-7
+    assert math.isclose(model.alpha, model.rigid.alpha(model.theta, 0.2), rel_tol=3e-7)
 
 
 def test_stress_and_displacement_from_the_reduced_state():
@@ -118,12 +119,15 @@ def test_stress_and_displacement_from_the_reduced_state():
     vm_ref = GridFunction(H1(m.mesh, order=p.order))
     vm_ref.Set(NeoHookean(p).von_mises(Id(2) + Grad(u_ref)))
     smax = m.max_von_mises()
-    assert math.isclose(smax, np.max(vm_ref.vec.FV().NumPy()), rel_tol=6e-9)
+    # re-measured on the rod-width mesh and the stiffened 8-mode reduced model (issues 10, 11): 3.3e-8
+    assert math.isclose(smax, np.max(vm_ref.vec.FV().NumPy()), rel_tol=1e-7)
     assert 1e4 < smax < 1e7          # Pa: the hanging steel pendulum is barely loaded
-    assert 4.5e4 < smax < 5.5e4      # measured 4.947e4 Pa on maxh 0.06
+    assert 7.8e4 < smax < 9.5e4      # measured 8.618e4 Pa on the rod-width mesh at maxh 0.06 (its
+    # graded rod-head corners resolve the stress peak there; 4.947e4 on the tutorial's mesh)
     s.theta = 1.0
     m.set_state(s)
-    assert math.isclose(m.max_von_mises(), smax, rel_tol=5e-8)
+    # rotated state: measured 8.0e-7 relative on the rod-width mesh (2.5e-8 before)
+    assert math.isclose(m.max_von_mises(), smax, rel_tol=2.4e-6)
     sig, vm = m.stress()
     assert sig.dim == 4 and vm.dim == 1
     # rotated configuration: the displacement is the rigid rotation plus the rotated sag

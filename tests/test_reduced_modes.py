@@ -48,7 +48,8 @@ def test_normal_modes_match_dense_constrained_eigenproblem(model):
     lam = sla.eigh(K, M, eigvals_only=True, subset_by_index=[0, 5])
     assert abs(lam[0]) < 1.2e-9 * lam[1]     # the rigid rotation
     f_dense = np.sqrt(lam[1:5]) / (2 * np.pi)
-    assert np.allclose(model.modes.frequencies, f_dense, rtol=6e-11, atol=0)
+    # re-measured on the rod-width mesh and the stiffened 8-mode reduced model (issues 10, 11): 4.0e-10 (the ARPACK tolerance on the new basis)
+    assert np.allclose(model.modes.frequencies, f_dense, rtol=1.2e-9, atol=0)
     assert 900 < model.modes.frequencies[0] < 1100   # ≈ 1 kHz, the issue's estimate
     assert 945 < model.modes.frequencies[0] < 951    # measured 947.88 Hz on maxh 0.06
 

@@ -10,7 +10,7 @@ steps keep the balance to 3.6e-9 and the displacement at 5.6e-8 m; the driven ru
 Bounds: 2x the deterministic drifts, 3x the round-off-level balances.
 """
 
-SPIN_DRIFT = {1e-3: 3.4e-4, 1e-2: 1.4e-5}   # measured 1.7e-4, 6.9e-6 (was 1e-3 for both)
+SPIN_DRIFT = {1e-3: 7.7e-4, 1e-2: 1.4e-5}   # measured 3.8e-4 (1.7e-4 before issue 11's model), 6.9e-6
 import math
 
 import numpy as np
@@ -57,7 +57,8 @@ def test_release_from_horizontal_10_s(dt):
         m.step(0.0, dt)
         assert abs(m.theta) <= math.pi / 2 + 1e-6   # cannot swing higher than released
     # measured 8.4e-10, 3.6e-9, 9.2e-10, 3.2e-9 of m g ℓ at dt 1e-4 … 0.1 (was 1e-3)
-    assert abs(m.energy()["total"] - E0) <= 1.1e-8 * scale
+    # re-measured on the rod-width mesh and the stiffened 8-mode reduced model (issues 10, 11): 1.9e-8 (3.6e-9 before)
+    assert abs(m.energy()["total"] - E0) <= 5.7e-8 * scale
 
 
 def test_steps_resonant_with_the_stiff_modes_stay_bounded():
@@ -71,7 +72,8 @@ def test_steps_resonant_with_the_stiff_modes_stay_bounded():
             m.step(0.1, h)
         # measured ≤ 3.6e-9 and ≤ 5.6e-8 m over the three steps (were 1e-6 and 1e-6 m)
         assert abs(_balance(m) - b0) <= 1.1e-8 * abs(b0)
-        assert np.max(np.abs(m.elastic_displacement())) < 1.1e-7
+        # re-measured on the rod-width mesh and the stiffened 8-mode reduced model (issues 10, 11): 1.8e-7 (5.6e-8 before)
+        assert np.max(np.abs(m.elastic_displacement())) < 3.6e-7
 
 
 def test_energy_balance_with_drive_torque():

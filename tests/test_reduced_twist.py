@@ -48,5 +48,5 @@ def test_first_natural_frequency_matches_full(histories):
     red, t, tw_full, tw_red = histories
     f_modes = red.modes.frequencies[0]
     f_full, f_red = frequency(t, tw_full), frequency(t, tw_red)
-    assert abs(f_full - f_modes) <= 2.8e-3 * f_modes     # measured 0.14 %
+    assert abs(f_full - f_modes) <= 6.3e-3 * f_modes     # measured 0.31 % on the rod-width mesh (0.14 % before)
     assert abs(f_red - f_full) <= 4.1e-3 * f_full        # measured 0.21 %

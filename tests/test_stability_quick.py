@@ -51,7 +51,7 @@ def test_free_spin_conserves_energy_and_momentum(name, t_end):
     assert r["L_drift_rel"] <= stability.MOMENTUM_TOL
     assert r["energy_drift_rel"] <= stability.ENERGY_TOL
     # measured over 1 s: spin20 L 8.2e-10, E 1.6e-9; spin100_dtmax L 3.0e-8, E 6.4e-8
-    L_bound, E_bound = {"spin20": (2.5e-9, 5e-9), "spin100_dtmax": (9e-8, 2e-7)}[name]
+    L_bound, E_bound = {"spin20": (2.5e-9, 5e-9), "spin100_dtmax": (2.7e-7, 2e-7)}[name]  # L: 9.0e-8 on the new mesh
     assert r["L_drift_rel"] <= L_bound and r["energy_drift_rel"] <= E_bound
 
 
@@ -75,4 +75,5 @@ def test_communication_step_extremes(H, t_end):
     assert ok, why
     assert r["max_theta_err_rigid"] <= 1e-4
     # measured |θ − θ_rigid| 7.6e-12 rad (H 1e-4, 0.01 s) and 3.2e-6 rad (H 0.1, 1 s)
-    assert r["max_theta_err_rigid"] <= {1e-4: 1.6e-11, 0.1: 6.5e-6}[H]
+    # 1e-4: measured 5.3e-11 on the rod-width mesh (7.6e-12 before); 0.1: 3.2e-6
+    assert r["max_theta_err_rigid"] <= {1e-4: 1.6e-10, 0.1: 6.5e-6}[H]

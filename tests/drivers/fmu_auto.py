@@ -3,14 +3,18 @@ import base64
 
 from fmu_instance import Instance
 
-PARAMS = dict(maxh=0.06, E=1e7, gravity=False)   # soft: the reduced model's limit ≈ 8 rad/s
-H, N = 0.01, 70                                   # 0.7 s of +0.5 N m: passes the limit at 0.58 s
+PARAMS = dict(maxh=0.06, E=1e8, gravity=False)   # soft: 20 Hz first mode
+H, N = 0.01, 45      # 0.1 N m for 0.3 s (reduced), then 0.6 N m (beyond its range: full)
+
+
+def torque(k):
+    return 0.1 if k < 30 else 0.6
 
 
 def _run(inst, k0, n):
     out = []
-    for _ in range(k0, n):
-        assert inst.step(H, Mz=0.5) == 0, inst.log[-3:]
+    for k in range(k0, n):
+        assert inst.step(H, Mz=torque(k)) == 0, inst.log[-3:]
         out.append(inst.get("theta", "omega", "tip_deflection") + [inst.get("fidelity_active")])
     return out
 
