@@ -1,0 +1,205 @@
+"""Sweeps on Dask (issue 13): `python -m controllers.sweep` on LocalClusters of 2 worker processes.
+
+The FMU is never loaded in the pytest process (pythonfmu can abort at interpreter exit): the
+command runs in subprocesses, against its own LocalCluster or (`--scheduler`) against a module
+cluster started here, whose workers carry the test-only hook that makes one chosen run end its
+worker process with os._exit the first time (controllers.sweep_run.EXIT_ON/EXIT_MARKER).
+Short reduced-fidelity experiments (0.5–1 s) keep the file at about a minute.
+"""
+import csv
+import math
+import os
+import subprocess
+import sys
+import textwrap
+import zlib
+from itertools import product
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_helpers import built_fmu
+
+REPO = Path(__file__).resolve().parent.parent
+KILL_VALUE = "0.7"  # gain_scale of the run whose worker dies the first time
+
+
+def env():
+    """This checkout first on the path (also for the command's own worker processes)."""
+    e = dict(os.environ, PYTHONPATH=str(REPO))
+    for k in ("CONTROLLERS_SWEEP_EXIT_ON", "CONTROLLERS_SWEEP_EXIT_MARKER"):
+        e.pop(k, None)
+    return e
+
+
+def sweep(*args, timeout=240):
+    return subprocess.run([sys.executable, "-m", "controllers.sweep", "--fmu", built_fmu(),
+                           "--no-progress", *args], cwd=REPO, env=env(), capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def rows(out: Path) -> list[dict]:
+    with open(out / "runs.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def pid(row) -> int:
+    return int(row["worker"].rsplit(":", 1)[1])
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """A LocalCluster of 2 single-threaded worker processes with the worker-exit hook armed."""
+    distributed = pytest.importorskip("distributed")
+    marker = tmp_path_factory.mktemp("kill") / "killed.pid"
+    hook = {"CONTROLLERS_SWEEP_EXIT_ON": f"gain_scale={KILL_VALUE}",
+            "CONTROLLERS_SWEEP_EXIT_MARKER": str(marker), "PYTHONPATH": str(REPO),
+            "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    c = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                 dashboard_address=None, env=hook, silence_logs=50)
+    c.marker = marker
+    yield c
+    c.close()
+
+
+def test_grid_gives_one_row_per_configuration_with_its_values(tmp_path):
+    out = tmp_path / "grid"
+    proc = sweep("--controller", "pid,lqr", "--sweep", "gain_scale=0.5,1", "--sweep",
+                 "r_head=0.055,0.06", "--t-end", "1", "--workers", "2", "--out", str(out))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "LocalCluster of 2 single-threaded worker processes" in proc.stdout
+    assert f"importing controllers from {REPO / 'controllers'}" in proc.stdout  # this checkout
+    got = rows(out)
+    combos = [(r["controller"], float(r["gain_scale"]), float(r["r_head"])) for r in got]
+    assert sorted(combos) == sorted(product(("pid", "lqr"), (0.5, 1.0), (0.055, 0.06)))
+    assert {r["status"] for r in got} == {"completed"}
+    assert {r["fidelity"] for r in got} == {"reduced"} and {r["t_end"] for r in got} == {"1.0"}
+    assert len({r["key"] for r in got}) == 8
+    assert {r["instantiations"] for r in got} == {"1"}  # one instance per worker, reset between
+    assert len({pid(r) for r in got}) == 2  # both workers ran
+    # the swept values reached the FMU and the controller
+    mass = {float(r["r_head"]): float(r["mass"]) for r in got}
+    assert mass[0.055] < mass[0.06]
+    assert len({r["theta_sha"] for r in got}) == 8
+    # the default design reproduces the main job's table (PID rise 0.81 s, LQR 0.33 s)
+    base = {r["controller"]: r for r in got if r["gain_scale"] == "1.0" and r["r_head"] == "0.06"}
+    assert math.isclose(float(base["pid"]["rise_time"]), 0.81, abs_tol=1e-9)
+    assert math.isclose(float(base["lqr"]["rise_time"]), 0.33, abs_tol=1e-9)
+    assert float(base["pid"]["dev_theta"]) < 1e-5  # reduced FEM vs rigid loop
+    assert (out / "sweep.png").stat().st_size > 10_000
+
+    # the same sweep serially, one process and one reused instance: the same bits
+    serial = tmp_path / "serial"
+    proc = sweep("--serial", "--controller", "pid,lqr", "--sweep", "gain_scale=0.5,1",
+                 "--sweep", "r_head=0.055,0.06", "--t-end", "1", "--out", str(serial))
+    assert proc.returncode == 0, proc.stderr
+    ignore = ("worker", "wall_time", "instantiations")
+    by_key = {r["key"]: {k: v for k, v in r.items() if k not in ignore} for r in rows(serial)}
+    assert by_key == {r["key"]: {k: v for k, v in r.items() if k not in ignore} for r in got}
+
+
+def test_refused_configuration_is_recorded_with_the_message(cluster, tmp_path):
+    out = tmp_path / "bad"
+    proc = sweep("--sweep", "E=-1,2.1e11,1e11", "--t-end", "0.5", "--scheduler",
+                 cluster.scheduler_address, "--out", str(out))
+    assert proc.returncode == 1, proc.stderr  # some runs failed
+    got = {float(r["E"]): r for r in rows(out)}
+    assert sorted(got) == [-1.0, 1e11, 2.1e11]
+    bad = got[-1.0]
+    assert bad["status"] == "discarded"
+    assert "parameter E must be > 0, got -1.0" in bad["message"]
+    assert bad["attempts"] == "2"  # retried once
+    assert bad["rise_time"] == "nan"
+    for e in (1e11, 2.1e11):
+        assert got[e]["status"] == "completed" and got[e]["message"] == ""
+        assert got[e]["attempts"] == "1"
+
+
+def test_killed_worker_run_is_rerun_on_another(cluster, tmp_path):
+    out = tmp_path / "kill"
+    proc = sweep("--sweep", f"gain_scale=1.0,{KILL_VALUE},1.3", "--t-end", "0.5",
+                 "--scheduler", cluster.scheduler_address, "--out", str(out))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert cluster.marker.exists()  # the hook fired: a worker process died during the run
+    dead = int(cluster.marker.read_text())
+    got = {r["gain_scale"]: r for r in rows(out)}
+    assert sorted(got) == ["0.7", "1.0", "1.3"]
+    assert all(r["status"] == "completed" for r in got.values())
+    assert pid(got[KILL_VALUE]) != dead  # re-queued by the scheduler, run elsewhere
+    assert len(rows(out)) == 3  # recorded once
+
+
+def test_second_invocation_runs_nothing_new_and_extends(cluster, tmp_path):
+    out = tmp_path / "mc"
+    args = ["--controller", "lqr", "--sample", "rho=normal(7800,300)", "--seed", "5",
+            "--t-end", "0.5", "--scheduler", cluster.scheduler_address, "--out", str(out)]
+    first = sweep(*args, "--samples", "2")
+    assert first.returncode == 0, first.stderr
+    assert "ran 2 " in first.stdout
+    before = (out / "runs.csv").read_bytes()
+    again = sweep(*args, "--samples", "2")
+    assert again.returncode == 0 and "ran 0 " in again.stdout and "skipped 2" in again.stdout
+    assert (out / "runs.csv").read_bytes() == before  # nothing appended
+    more = sweep(*args, "--samples", "3")  # the first two draws are the same: one new run
+    assert more.returncode == 0 and "ran 1 " in more.stdout and "skipped 2" in more.stdout
+    got = sorted(rows(out), key=lambda r: int(r["sample"]))
+    draws = np.random.default_rng([5, zlib.crc32(b"rho")]).normal(7800, 300, 3)
+    assert [float(r["rho"]) for r in got] == list(draws)
+    assert {r["seed"] for r in got} == {"5"}
+    assert (out / "runs.csv").read_bytes().startswith(before)
+
+
+def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):
+    """fmi2Reset reuse: A on a fresh instance, B, then A again on the reset instance, and A on a
+    new instance again; the three A rows agree in every metric and in the θ digest."""
+    script = textwrap.dedent(f"""
+        import json, os, sys
+        from types import SimpleNamespace
+        from controllers.sweep import spec_from_args, build_parser
+        from controllers.sweep_run import run_config
+        fmu = {built_fmu()!r}
+        def cfg(*a):
+            args = build_parser().parse_args([*a, "--t-end", "0.5"])
+            return spec_from_args(args, fmu).runs()[0]
+        a, b = cfg("--param", "r_head=0.055"), cfg("--param", "E=1e9", "--controller", "lqr")
+        out = [run_config(a, fmu, fresh=True), run_config(b, fmu), run_config(a, fmu),
+               run_config(a, fmu, fresh=True)]
+        print("@@" + json.dumps(out))
+        sys.stdout.flush(); os._exit(0)
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env(),
+                          capture_output=True, text=True, timeout=120)
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@")]
+    assert line, proc.stderr
+    import json
+    fresh, other, reused, fresh2 = json.loads(line[0][2:])
+    assert [r["instantiations"] for r in (fresh, other, reused, fresh2)] == [1, 1, 1, 2]
+    assert other["theta_sha"] != fresh["theta_sha"]
+    drop = lambda r: {k: v for k, v in r.items() if k not in ("wall_time", "instantiations")}
+    assert drop(reused) == drop(fresh) == drop(fresh2)
+    assert fresh["status"] == "completed"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--sweep", "E=1:2"], "range must be lo:hi:n"),
+    (["--sweep", "E"], "expected NAME=VALUES"),
+    (["--sweep", "nosuch=1,2"], "unknown name 'nosuch'"),
+    (["--sweep", "E=1e9:2e9:2.5"], "integer n >= 1"),
+    (["--sweep", "fidelity=0:1:3"], "not numeric"),
+    (["--sweep", "gain_scale=1,-1"], "gain_scale must be"),
+    (["--sweep", "E=1,2", "--sweep", "E=3,4"], "given twice"),
+    (["--sample", "E=gauss(1,2)", "--samples", "2", "--seed", "1"], "expected normal(mu,sigma)"),
+    (["--sample", "E=normal(1,2)", "--samples", "2"], "needs --samples N >= 1 and --seed"),
+    (["--sample", "order=normal(1,2)", "--samples", "2", "--seed", "1"], "cannot be sampled"),
+    (["--controller", "pd"], "controller must be pid or lqr"),
+    (["--t-end", "1", "--dt", "0.3"], "not a whole number of steps"),
+    (["--workers", "0"], "--workers must be >= 1"),
+])
+def test_bad_command_lines_are_argparse_errors(args, message, capsys):
+    from controllers.sweep import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--fmu", built_fmu(), *args])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
