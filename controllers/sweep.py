@@ -41,9 +41,11 @@ from .experiment import DEFAULT_FMU, REPO, ensure_fmu
 from .sweep_grid import CONTROLLERS, SpecError, SweepSpec, fmu_name_table, model_digest, \
     split_assignment
 from .sweep_results import ResultStore, SweepProgress, columns_for, full_row, plot_summary
-from .sweep_run import COMPLETED, CRASHED, FMUShipment, IgnoreSigint, dask_task, \
+from .sweep_run import COMPLETED, CRASHED, FMUShipment, IgnoreSigint, code_digest, dask_task, \
     release_process_fmu, run_config, worker_environment
 
+# imported by each LocalCluster worker at start-up (in parallel), not in its first run
+PRELOAD = ("controllers.experiment", "controllers.sweep_run")
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -72,15 +74,17 @@ def default_workers() -> int:
 
 def local_cluster(n_workers: int):
     """LocalCluster of n single-threaded worker processes, one BLAS/OpenMP thread each (NGSolve
-    is pinned to one thread by the model itself). Workers are spawned processes: they inherit
-    this process's environment (PYTHONPATH included) and sys.path."""
+    is pinned to one thread by the model itself), which import PRELOAD when they start. Workers
+    are spawned processes: they inherit this process's environment (PYTHONPATH included, also
+    passed explicitly) and its sys.path."""
     from distributed import LocalCluster
 
     env = dict(WORKER_ENV)
     if os.environ.get("PYTHONPATH"):
         env["PYTHONPATH"] = os.environ["PYTHONPATH"]
     return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                        dashboard_address=None, env=env, silence_logs=40)
+                        dashboard_address=None, env=env, silence_logs=40,
+                        preload=list(PRELOAD))
 
 
 def _serial(todo, fmu_path, store, progress, outcome):
@@ -88,8 +92,17 @@ def _serial(todo, fmu_path, store, progress, outcome):
     for cfg in todo:
         row = run_config(cfg, str(fmu_path))
         if row["status"] != COMPLETED:
-            row = run_config(cfg, str(fmu_path), attempt=2)
+            row = after_retry(row, run_config(cfg, str(fmu_path), attempt=2))
         _record(cfg, row, store, progress, outcome)
+
+
+def after_retry(first: dict, second: dict) -> dict:
+    """The row recorded for a retried run: the second attempt's, keeping the first's reason."""
+    row = dict(second, attempts=2)
+    if first.get("message") != second.get("message"):
+        note = f"attempt 1 {first['status']}: {first.get('message', '')}"
+        row["message"] = f"{second['message']} ({note})" if second.get("message") else note
+    return row
 
 
 def _record(cfg, row, store, progress, outcome):
@@ -109,19 +122,18 @@ def _distributed(todo, fmu_path, client, store, progress, outcome):
     plugin = FMUShipment(data, model_digest(fmu_path))
     client.register_plugin(plugin, name=plugin.name)
     token = uuid.uuid4().hex[:8]
-    cfgs, futures = {}, []
+    cfgs = {}
 
-    def submit(cfg, attempt):
+    def submit(cfg, attempt, first=None):
         fut = client.submit(dask_task, cfg, plugin.name, attempt, pure=False,
                             key=f"sweep-{token}-{cfg['key']}-{attempt}")
-        cfgs[fut.key] = (cfg, attempt)
+        cfgs[fut.key] = (cfg, attempt, first)
         return fut
 
-    futures = [submit(cfg, 1) for cfg in todo]
-    pending = as_completed(futures)
+    pending = as_completed([submit(cfg, 1) for cfg in todo])
     try:
         for fut in pending:
-            cfg, attempt = cfgs.pop(fut.key)
+            cfg, attempt, first = cfgs.pop(fut.key)
             try:
                 row = fut.result()
             except KilledWorker as exc:  # it took down allowed-failures workers: no retry
@@ -131,9 +143,9 @@ def _distributed(todo, fmu_path, client, store, progress, outcome):
                 row = _crash_row(cfg, attempt, f"{type(exc).__name__}: {exc}")
             fut.release()
             if row["status"] != COMPLETED and attempt == 1:
-                pending.add(submit(cfg, 2))
+                pending.add(submit(cfg, 2, row))
                 continue
-            _record(cfg, row, store, progress, outcome)
+            _record(cfg, after_retry(first, row) if first else row, store, progress, outcome)
     finally:
         left = [f for f in pending.futures] if hasattr(pending, "futures") else []
         if left:
@@ -145,7 +157,8 @@ def _distributed(todo, fmu_path, client, store, progress, outcome):
 
 
 def _crash_row(cfg, attempt, message):
-    return {"key": cfg["key"], "status": CRASHED, "message": message, "attempts": attempt}
+    return {"key": cfg["key"], "status": CRASHED, "message": " ".join(message.split()),
+            "attempts": attempt}
 
 
 def run_sweep(spec: SweepSpec, fmu_path: Path, out: Path, workers: int | None = None,
@@ -198,15 +211,30 @@ def _on_cluster(todo, fmu_path, store, bar, outcome, workers, scheduler, log):
     else:
         client = Client(scheduler, timeout="30s")
     try:
-        n_workers = len(client.scheduler_info().get("workers", {}))
-        paths = sorted({w["controllers"] for w in client.run(worker_environment).values()})
-        log(f"scheduler {client.scheduler.address}, {n_workers} workers, importing "
-            f"controllers from {', '.join(paths)}")
+        _check_workers(client, log)
         _distributed(todo, fmu_path, client, store, bar, outcome)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _check_workers(client, log):
+    """Log the workers; warn about multi-threaded workers and other controller code."""
+    workers = client.scheduler_info().get("workers", {})
+    envs = client.run(worker_environment)
+    paths = sorted({w["controllers"] for w in envs.values()})
+    log(f"scheduler {client.scheduler.address}, {len(workers)} workers, importing "
+        f"controllers from {', '.join(paths)}")
+    threads = sorted({w.get("nthreads", 1) for w in workers.values()})
+    if max(threads, default=1) > 1:
+        log(f"warning: workers with {threads} threads run that many FMU instances per process, "
+            "which share the GIL; start workers with --nthreads 1")
+    mine = code_digest()
+    other = sorted({w["code"] for w in envs.values()} - {mine})
+    if other:
+        log(f"warning: workers run other controllers code ({', '.join(other)}) than this "
+            f"client ({mine}); install the same version on the workers")
 
 
 # -- CLI ---------------------------------------------------------------------------------------

@@ -201,13 +201,15 @@ def _heat_map(fig, ax, rows, grid, dims, metric):
         if r["status"] == COMPLETED and not math.isfinite(v):
             v = math.inf  # completed but never settled: worse than any settled run
         z[i, j] = v if math.isnan(z[i, j]) else max(z[i, j], v)
-    if z.size <= 150:
-        for (i, j), v in np.ndenumerate(z):
-            text = "failed" if failed[i, j] else ("n.s." if math.isinf(v) else f"{v:.3g}")
-            ax.text(j, i, text, ha="center", va="center", fontsize=7)
     shown = np.where(np.isinf(z), np.nan, z)
     im = ax.imshow(np.ma.masked_invalid(shown), origin="lower", aspect="auto", cmap="viridis")
     im.cmap.set_bad("0.8")
+    if z.size <= 150:  # values in the cells; white on the dark end of the colour map
+        for (i, j), v in np.ndenumerate(z):
+            text = "failed" if failed[i, j] else ("n.s." if math.isinf(v) else f"{v:.3g}")
+            dark = math.isfinite(v) and im.norm(v) < 0.5
+            ax.text(j, i, text, ha="center", va="center", fontsize=7,
+                    color="w" if dark else "k")
     fig.colorbar(im, ax=ax, label=f"{metric} [s] (grey: failed or n.s. = not settled)")
     ax.set_xticks(range(len(xs)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in xs],
                   rotation=45, fontsize=8)

@@ -28,6 +28,7 @@ import hashlib
 import math
 import os
 import socket
+import threading
 import time
 import traceback
 from ctypes import byref
@@ -97,11 +98,17 @@ class _Slot:
                 pass
 
 
-_SLOTS: dict[str, _Slot] = {}
+_SLOTS: dict[tuple[str, int], _Slot] = {}
 
 
 def slot_for(fmu_path: str) -> _Slot:
-    return _SLOTS.setdefault(str(fmu_path), _Slot(str(fmu_path)))
+    """This thread's instance of fmu_path. One per thread: a foreign cluster whose workers run
+    several threads then runs several independent instances per process (correct, but they
+    share the GIL; `controllers.sweep` warns about such workers)."""
+    key = (str(fmu_path), threading.get_ident())
+    if key not in _SLOTS:
+        _SLOTS[key] = _Slot(str(fmu_path))
+    return _SLOTS[key]
 
 
 def release_process_fmu(fmu_path) -> None:
@@ -112,9 +119,10 @@ def release_process_fmu(fmu_path) -> None:
 
     from .plants import _extracted
 
-    slot = _SLOTS.pop(str(fmu_path), None)
-    if slot is not None:
+    slots = [_SLOTS.pop(k) for k in list(_SLOTS) if k[0] == str(fmu_path)]
+    for slot in slots:
         slot.discard()
+    if slots:
         shutil.rmtree(_extracted(str(fmu_path)), ignore_errors=True)
 
 
@@ -312,11 +320,22 @@ def dask_task(cfg: dict, plugin_name: str, attempt: int = 1) -> dict:
     return run_config(cfg, get_worker().plugins[plugin_name].path, attempt)
 
 
+def code_digest() -> str:
+    """sha256 (12 hex digits) of this process's controllers/*.py: client and workers must run
+    the same controller code for the rows to mean the same thing."""
+    import controllers
+
+    h = hashlib.sha256()
+    for f in sorted(Path(controllers.__file__).resolve().parent.glob("*.py")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def worker_environment() -> dict:
-    """Where a worker imports from and its thread settings (checked by the tests)."""
+    """Where a worker imports from, its code digest and thread settings (checked by the tests)."""
     import controllers
 
     return {"controllers": str(Path(controllers.__file__).resolve().parent),
-            "pid": os.getpid(),
+            "code": code_digest(), "pid": os.getpid(),
             "threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                                                        "MKL_NUM_THREADS")}}

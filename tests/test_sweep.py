@@ -203,3 +203,23 @@ def test_bad_command_lines_are_argparse_errors(args, message, capsys):
         main(["--fmu", built_fmu(), *args])
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_retry_keeps_the_first_reason():
+    from controllers.sweep import after_retry
+
+    crash = {"status": "crashed", "message": "RuntimeError: boom (x.py:1)", "attempts": 1}
+    ok = {"status": "completed", "message": "", "attempts": 2, "rise_time": 0.8}
+    row = after_retry(crash, ok)
+    assert row["status"] == "completed" and row["rise_time"] == 0.8 and row["attempts"] == 2
+    assert row["message"] == "attempt 1 crashed: RuntimeError: boom (x.py:1)"
+    same = after_retry(dict(crash), dict(crash, attempts=2))
+    assert same["message"] == crash["message"] and same["status"] == "crashed"
+
+
+def test_out_holding_another_sweep_is_refused(tmp_path, capsys):
+    from controllers.sweep import main
+
+    (tmp_path / "runs.csv").write_text("key,controller,other\n")
+    assert main(["--fmu", built_fmu(), "--serial", "--out", str(tmp_path)]) == 2
+    assert "use another --out" in capsys.readouterr().err

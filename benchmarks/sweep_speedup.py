@@ -1,0 +1,170 @@
+"""Speed-up of a sweep on a 2-worker LocalCluster against the same sweep serially (issue 13).
+
+    python benchmarks/sweep_speedup.py     -> benchmarks/results/sweep_speedup.csv and .md
+
+The sweep: 16 runs, reduced fidelity, 5 s closed-loop experiments at a 0.01 s communication
+step: controller {pid, lqr} × gain_scale {0.75, 1, 1.25, 1.5} × r_head {0.055, 0.06} m (r_head
+changes the FMU's mesh and mass properties, so each reset really re-initializes the model).
+
+In one invocation:
+1. serial: `controllers.sweep.run_sweep(serial=True)` in this process, one reused FMU instance;
+2. distributed: a LocalCluster of 2 single-threaded worker processes is started (timed
+   separately), then the same sweep is run on it (`run_sweep(scheduler=...)`).
+The speed-up is serial wall time / distributed sweep wall time, the cluster start-up excluded
+(it is paid once per command, not per run; the total including it is reported too). Both
+include the first run's imports and instantiation (this process imports no NGSolve before the
+serial sweep, and fresh workers import it in their first run). Every row of the two result
+files must agree in every column except worker, wall time and instantiation count, which
+includes the θ trajectory digest (bit-identical θ-derived metrics).
+
+The load average is recorded before and after: the machine is shared, other processes running
+at the same time lower the parallel speed-up.
+"""
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse
+import datetime as _dt
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+from common import RESULTS, cpu_model, git_commit, write_csv  # noqa: E402
+
+IGNORED = ("worker", "wall_time", "instantiations")
+ARGS = ["--controller", "pid,lqr", "--sweep", "gain_scale=0.75,1,1.25,1.5",
+        "--sweep", "r_head=0.055,0.06", "--fidelity", "reduced", "--t-end", "5", "--dt", "0.01"]
+
+
+def versions() -> dict:
+    import control
+    import dask
+    import distributed
+    import fmpy
+    import ngsolve
+    import numpy
+    import platform
+
+    return {"python": platform.python_version(), "dask": dask.__version__,
+            "distributed": distributed.__version__, "ngsolve": ngsolve.__version__,
+            "numpy": numpy.__version__, "fmpy": fmpy.__version__, "control": control.__version__,
+            "pythonfmu": "0.7.0"}
+
+
+def compare(a: dict, b: dict) -> list[str]:
+    """Differences between two sweeps' rows (key -> row), ignoring IGNORED columns."""
+    diffs = []
+    if set(a) != set(b):
+        diffs.append(f"different keys: {sorted(set(a) ^ set(b))}")
+    for k in sorted(set(a) & set(b)):
+        for col, v in a[k].items():
+            if col not in IGNORED and b[k].get(col) != v:
+                diffs.append(f"{k} {col}: {v} != {b[k].get(col)}")
+    return diffs
+
+
+def run_pair(spec, fmu, workers: int, tmp: Path, i: int) -> dict:
+    """One serial sweep, then one on a fresh LocalCluster of `workers` processes."""
+    from controllers.sweep import local_cluster, run_sweep
+
+    quiet = dict(progress=False, plot=False, log=lambda m: None)
+    load = os.getloadavg()[0]
+    serial = run_sweep(spec, fmu, tmp / f"serial{i}", serial=True, **quiet)
+    t0 = time.perf_counter()
+    cluster = local_cluster(workers)
+    startup = time.perf_counter() - t0
+    try:
+        dist = run_sweep(spec, fmu, tmp / f"dask{i}", scheduler=cluster.scheduler_address,
+                         **quiet)
+    finally:
+        cluster.close()
+    per_run = lambda res: sum(float(r["wall_time"]) for r in res.rows.values())
+    return {"serial": serial, "dist": dist, "startup": startup, "load_1min": load,
+            "serial_run_sum": per_run(serial), "dist_run_sum": per_run(dist)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="serial/distributed pairs, alternating; the best of each is reported")
+    ap.add_argument("--out", type=Path, default=RESULTS / "sweep_speedup.csv")
+    args = ap.parse_args(argv)
+
+    from controllers.experiment import DEFAULT_FMU, ensure_fmu
+    from controllers.sweep import build_parser, spec_from_args
+
+    fmu = ensure_fmu(DEFAULT_FMU)
+    spec = spec_from_args(build_parser().parse_args(ARGS), fmu)
+    assert len(spec.runs()) == 16
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory(prefix="sweep_bench_") as tmp:
+        pairs = [run_pair(spec, fmu, args.workers, Path(tmp), i) for i in range(args.repeat)]
+    load_after = os.getloadavg()
+    diffs = [d for p in pairs for d in compare(pairs[0]["serial"].rows, p["serial"].rows)
+             + compare(pairs[0]["serial"].rows, p["dist"].rows)]
+    completed = all(sum(r["status"] == "completed" for r in p[m].rows.values()) == 16
+                    for p in pairs for m in ("serial", "dist"))
+    best_s = min(p["serial"].wall_time for p in pairs)
+    best_d = min(p["dist"].wall_time for p in pairs)
+    header = {"date": _dt.datetime.now().isoformat(timespec="seconds"), "cpu": cpu_model(),
+              "cores": os.cpu_count(), "load_avg_before": " ".join(f"{x:.2f}" for x in load_before),
+              "load_avg_after": " ".join(f"{x:.2f}" for x in load_after),
+              **versions(), "git_commit": git_commit(), "sweep": " ".join(ARGS),
+              "speedup_best": f"{best_s / best_d:.3f}", "rows_identical": not diffs,
+              "all_completed": completed}
+    rows = [{"pair": i, "load_1min_at_start": p["load_1min"],
+             "serial_wall_s": p["serial"].wall_time, "dask_wall_s": p["dist"].wall_time,
+             "cluster_start_s": p["startup"], "speedup": p["serial"].wall_time / p["dist"].wall_time,
+             "speedup_with_start": p["serial"].wall_time / (p["dist"].wall_time + p["startup"]),
+             "serial_sum_run_wall_s": p["serial_run_sum"], "dask_sum_run_wall_s": p["dist_run_sum"],
+             "identical_rows": not diffs} for i, p in enumerate(pairs)]
+    write_csv(args.out, rows, header)
+    write_markdown(args.out.with_suffix(".md"), rows, header, diffs, best_s, best_d)
+    print(f"best serial {best_s:.2f} s, best {args.workers} workers {best_d:.2f} s: speed-up "
+          f"{best_s / best_d:.2f}x; rows identical: {not diffs}; all completed: {completed}; "
+          f"load {load_before[0]:.2f} -> {load_after[0]:.2f}")
+    for d in diffs[:10]:
+        print("  DIFF", d)
+    return 0 if not diffs and completed else 1
+
+
+def write_markdown(path: Path, rows, header, diffs, best_s, best_d):
+    lines = ["# Sweep speed-up: serial vs LocalCluster", "",
+             "`python benchmarks/sweep_speedup.py` (issue 13): the same 16-run sweep serially in "
+             "one process and on a 2-worker LocalCluster, alternating, in one invocation.", "",
+             "| pair | load (1 min) at start | serial [s] | 2 workers [s] | cluster start [s] | "
+             "speed-up | with start-up | Σ per-run wall serial [s] | Σ per-run wall 2 workers [s] |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['pair']} | {r['load_1min_at_start']:.2f} | {r['serial_wall_s']:.2f} | "
+                     f"{r['dask_wall_s']:.2f} | {r['cluster_start_s']:.2f} | {r['speedup']:.2f} | "
+                     f"{r['speedup_with_start']:.2f} | {r['serial_sum_run_wall_s']:.2f} | "
+                     f"{r['dask_sum_run_wall_s']:.2f} |")
+    lines += ["", f"- Best of each: serial {best_s:.2f} s, 2 workers {best_d:.2f} s, speed-up "
+              f"**{best_s / best_d:.2f}×** (target ≥ 1.7× on 2 cores; cluster start-up, paid once "
+              "per command, excluded; with it in the column above).",
+              "- Result rows: " + ("identical in every column but worker, wall time and "
+                                   "instantiation count, in every repetition (metrics and the θ "
+                                   "digest bit for bit)." if not diffs
+                                   else f"{len(diffs)} differences: {diffs[:5]}"),
+              "- Σ per-run wall: if the 2-worker sum is well above the serial one, the runs were "
+              "slowed by competing processes (the machine is shared), and the speed-up is "
+              "understated.", "", "Machine and versions:", ""]
+    lines += [f"- {k}: {v}" for k, v in header.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    status = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)  # the serial sweep loaded the FMU here: skip pythonfmu's exit-time abort
