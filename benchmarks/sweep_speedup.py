@@ -39,7 +39,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 from common import RESULTS, cpu_model, git_commit, write_csv  # noqa: E402
 
-IGNORED = ("worker", "wall_time", "instantiations")
+IGNORED = ("worker", "wall_time", "cpu_time", "instantiations")
 ARGS = ["--controller", "pid,lqr", "--sweep", "gain_scale=0.75,1,1.25,1.5",
         "--sweep", "r_head=0.055,0.06", "--fidelity", "reduced", "--t-end", "5", "--dt", "0.01"]
 
@@ -86,9 +86,10 @@ def run_pair(spec, fmu, workers: int, tmp: Path, i: int) -> dict:
                          **quiet)
     finally:
         cluster.close()
-    per_run = lambda res: sum(float(r["wall_time"]) for r in res.rows.values())
+    total = lambda res, col: sum(float(r[col]) for r in res.rows.values())
     return {"serial": serial, "dist": dist, "startup": startup, "load_1min": load,
-            "serial_run_sum": per_run(serial), "dist_run_sum": per_run(dist)}
+            "serial_run_sum": total(serial, "wall_time"), "dist_run_sum": total(dist, "wall_time"),
+            "serial_cpu_sum": total(serial, "cpu_time"), "dist_cpu_sum": total(dist, "cpu_time")}
 
 
 def main(argv=None) -> int:
@@ -120,12 +121,16 @@ def main(argv=None) -> int:
               "load_avg_after": " ".join(f"{x:.2f}" for x in load_after),
               **versions(), "git_commit": git_commit(), "sweep": " ".join(ARGS),
               "speedup_best": f"{best_s / best_d:.3f}", "rows_identical": not diffs,
+              "note": ("HIGH LOAD: load average above 2 on 2 cores, other processes shared the "
+                       "cores; re-run on a quiet machine"
+                       if max(load_before[0], load_after[0]) > 2 else "quiet machine"),
               "all_completed": completed}
     rows = [{"pair": i, "load_1min_at_start": p["load_1min"],
              "serial_wall_s": p["serial"].wall_time, "dask_wall_s": p["dist"].wall_time,
              "cluster_start_s": p["startup"], "speedup": p["serial"].wall_time / p["dist"].wall_time,
              "speedup_with_start": p["serial"].wall_time / (p["dist"].wall_time + p["startup"]),
              "serial_sum_run_wall_s": p["serial_run_sum"], "dask_sum_run_wall_s": p["dist_run_sum"],
+             "serial_sum_run_cpu_s": p["serial_cpu_sum"], "dask_sum_run_cpu_s": p["dist_cpu_sum"],
              "identical_rows": not diffs} for i, p in enumerate(pairs)]
     write_csv(args.out, rows, header)
     write_markdown(args.out.with_suffix(".md"), rows, header, diffs, best_s, best_d)
@@ -137,18 +142,25 @@ def main(argv=None) -> int:
     return 0 if not diffs and completed else 1
 
 
+def workers_bound(rows, workers: int = 2) -> float:
+    """Speed-up the CPU times allow on idle cores: workers × Σ CPU serial / Σ CPU distributed."""
+    return max(workers * r["serial_sum_run_cpu_s"] / r["dask_sum_run_cpu_s"] for r in rows)
+
+
 def write_markdown(path: Path, rows, header, diffs, best_s, best_d):
     lines = ["# Sweep speed-up: serial vs LocalCluster", "",
              "`python benchmarks/sweep_speedup.py` (issue 13): the same 16-run sweep serially in "
              "one process and on a 2-worker LocalCluster, alternating, in one invocation.", "",
              "| pair | load (1 min) at start | serial [s] | 2 workers [s] | cluster start [s] | "
-             "speed-up | with start-up | Σ per-run wall serial [s] | Σ per-run wall 2 workers [s] |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "speed-up | with start-up | Σ run wall serial [s] | Σ run wall 2 workers [s] | "
+             "Σ run CPU serial [s] | Σ run CPU 2 workers [s] |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         lines.append(f"| {r['pair']} | {r['load_1min_at_start']:.2f} | {r['serial_wall_s']:.2f} | "
                      f"{r['dask_wall_s']:.2f} | {r['cluster_start_s']:.2f} | {r['speedup']:.2f} | "
                      f"{r['speedup_with_start']:.2f} | {r['serial_sum_run_wall_s']:.2f} | "
-                     f"{r['dask_sum_run_wall_s']:.2f} |")
+                     f"{r['dask_sum_run_wall_s']:.2f} | {r['serial_sum_run_cpu_s']:.2f} | "
+                     f"{r['dask_sum_run_cpu_s']:.2f} |")
     lines += ["", f"- Best of each: serial {best_s:.2f} s, 2 workers {best_d:.2f} s, speed-up "
               f"**{best_s / best_d:.2f}×** (target ≥ 1.7× on 2 cores; cluster start-up, paid once "
               "per command, excluded; with it in the column above).",
@@ -156,9 +168,12 @@ def write_markdown(path: Path, rows, header, diffs, best_s, best_d):
                                    "instantiation count, in every repetition (metrics and the θ "
                                    "digest bit for bit)." if not diffs
                                    else f"{len(diffs)} differences: {diffs[:5]}"),
-              "- Σ per-run wall: if the 2-worker sum is well above the serial one, the runs were "
-              "slowed by competing processes (the machine is shared), and the speed-up is "
-              "understated.", "", "Machine and versions:", ""]
+              "- Σ run wall / Σ run CPU: the runs' own wall and thread CPU times. CPU equal in "
+              "both modes but wall well above CPU means the runs waited for a core held by "
+              "other processes (the machine is shared): the measured speed-up is then "
+              "understated. With idle cores it is bounded by "
+              f"{workers_bound(rows):.2f}× (2 × Σ CPU serial / Σ CPU 2 workers, best pair), "
+              "the Dask path's own CPU overhead included.", "", "Machine and versions:", ""]
     lines += [f"- {k}: {v}" for k, v in header.items()]
     path.write_text("\n".join(lines) + "\n")
 

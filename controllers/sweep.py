@@ -74,9 +74,10 @@ def default_workers() -> int:
 
 def local_cluster(n_workers: int):
     """LocalCluster of n single-threaded worker processes, one BLAS/OpenMP thread each (NGSolve
-    is pinned to one thread by the model itself), which import PRELOAD when they start. Workers
-    are spawned processes: they inherit this process's environment (PYTHONPATH included, also
-    passed explicitly) and its sys.path."""
+    is pinned to one thread by the model itself). They import PRELOAD when they start and do
+    not run Dask's statistical profiler (it samples the running thread every 10 ms and only
+    feeds the dashboard, which is off). Workers are spawned processes: they inherit this
+    process's environment (PYTHONPATH included, also passed explicitly) and its sys.path."""
     from distributed import LocalCluster
 
     env = dict(WORKER_ENV)
@@ -84,7 +85,8 @@ def local_cluster(n_workers: int):
         env["PYTHONPATH"] = os.environ["PYTHONPATH"]
     return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                         dashboard_address=None, env=env, silence_logs=40,
-                        preload=list(PRELOAD))
+                        preload=list(PRELOAD),
+                        config={"distributed.worker.profile.enabled": False})
 
 
 def _serial(todo, fmu_path, store, progress, outcome):
@@ -118,10 +120,9 @@ def _distributed(todo, fmu_path, client, store, progress, outcome):
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
-    data = Path(fmu_path).read_bytes()
-    plugin = FMUShipment(data, model_digest(fmu_path))
+    token = uuid.uuid4().hex[:8]  # this invocation's plugin and task keys on a shared cluster
+    plugin = FMUShipment(Path(fmu_path).read_bytes(), model_digest(fmu_path), token)
     client.register_plugin(plugin, name=plugin.name)
-    token = uuid.uuid4().hex[:8]
     cfgs = {}
 
     def submit(cfg, attempt, first=None):

@@ -18,7 +18,8 @@ from pathlib import Path
 
 from .sweep_run import COMPLETED, EXTRA, METRICS
 
-STATUS_COLUMNS = ("status", "message", "attempts", "worker", "wall_time", "instantiations")
+STATUS_COLUMNS = ("status", "message", "attempts", "worker", "wall_time", "cpu_time",
+                  "instantiations")
 
 
 def columns_for(value_names: list[str]) -> list[str]:

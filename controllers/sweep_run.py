@@ -245,13 +245,14 @@ def run_config(cfg: dict, fmu_path: str, attempt: int = 1, fresh: bool = False) 
     """Run one configuration; its result row (never raises except KeyboardInterrupt).
 
     attempt: 1 for the first try; a retry (attempt > 1) or fresh=True starts on a new instance.
-    Row: key, status, message, attempts, worker, wall_time [s], instantiations (of this
+    Row: key, status, message, attempts, worker, wall_time and cpu_time (of this thread) [s],
+    instantiations (of this
     process's instance so far), every METRICS and EXTRA value (NaN if the run did not complete).
     """
     slot = slot_for(fmu_path)
     if fresh or attempt > 1:
         slot.discard()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.thread_time()
     row = {"key": cfg["key"], "status": COMPLETED, "message": "", "attempts": attempt,
            "worker": worker_id()}
     row.update({k: math.nan for k in METRICS + EXTRA})
@@ -267,6 +268,7 @@ def run_config(cfg: dict, fmu_path: str, attempt: int = 1, fresh: bool = False) 
         text = " ".join(f"{type(exc).__name__}: {exc}".split())
         row.update(status=CRASHED, message=f"{text} ({Path(tb.filename).name}:{tb.lineno})")
     row["wall_time"] = time.perf_counter() - start
+    row["cpu_time"] = time.thread_time() - cpu_start  # well below wall_time: cores were shared
     row["instantiations"] = slot.instantiations
     return row
 
@@ -280,19 +282,21 @@ except ImportError:  # pragma: no cover - serial runs need no Dask
 
 class FMUShipment(WorkerPlugin):
     """Worker plugin carrying the FMU's bytes; `setup` writes them once per worker into the
-    worker's local directory (removed with the worker). name: one per FMU content."""
+    worker's local directory (removed with the worker), in a folder per FMU content. name: one
+    per invocation (token), so one sweep unregistering its plugin at the end does not take the
+    FMU away from another sweep of the same FMU on a shared cluster."""
 
-    def __init__(self, data: bytes, digest: str):
+    def __init__(self, data: bytes, digest: str, token: str = ""):
         self.data, self.digest = data, digest
-        self.name = f"fem-pendulum-fmu-{digest[:16]}"
+        self.name = f"fem-pendulum-fmu-{digest[:16]}-{token}"
         self.path = None
 
     def setup(self, worker):
-        folder = Path(worker.local_directory) / self.name
+        folder = Path(worker.local_directory) / f"fem-pendulum-fmu-{self.digest[:16]}"
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / "FEMPendulum.fmu"
         if not path.exists():
-            tmp = path.with_suffix(".part")
+            tmp = path.with_suffix(f".{os.getpid()}.part")
             tmp.write_bytes(self.data)
             tmp.replace(path)
         self.path = str(path)

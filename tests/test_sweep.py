@@ -94,7 +94,7 @@ def test_grid_gives_one_row_per_configuration_with_its_values(tmp_path):
     proc = sweep("--serial", "--controller", "pid,lqr", "--sweep", "gain_scale=0.5,1",
                  "--sweep", "r_head=0.055,0.06", "--t-end", "1", "--out", str(serial))
     assert proc.returncode == 0, proc.stderr
-    ignore = ("worker", "wall_time", "instantiations")
+    ignore = ("worker", "wall_time", "cpu_time", "instantiations")
     by_key = {r["key"]: {k: v for k, v in r.items() if k not in ignore} for r in rows(serial)}
     assert by_key == {r["key"]: {k: v for k, v in r.items() if k not in ignore} for r in got}
 
@@ -114,6 +114,10 @@ def test_refused_configuration_is_recorded_with_the_message(cluster, tmp_path):
     for e in (1e11, 2.1e11):
         assert got[e]["status"] == "completed" and got[e]["message"] == ""
         assert got[e]["attempts"] == "1"
+    again = sweep("--sweep", "E=-1,2.1e11,1e11", "--t-end", "0.5", "--scheduler",
+                  cluster.scheduler_address, "--out", str(out), "--retry-failed")
+    assert "ran 1 " in again.stdout and "skipped 2" in again.stdout  # only the failed one
+    assert [r["E"] for r in rows(out)].count("-1.0") == 2
 
 
 def test_killed_worker_run_is_rerun_on_another(cluster, tmp_path):
@@ -176,7 +180,8 @@ def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):
     fresh, other, reused, fresh2 = json.loads(line[0][2:])
     assert [r["instantiations"] for r in (fresh, other, reused, fresh2)] == [1, 1, 1, 2]
     assert other["theta_sha"] != fresh["theta_sha"]
-    drop = lambda r: {k: v for k, v in r.items() if k not in ("wall_time", "instantiations")}
+    drop = lambda r: {k: v for k, v in r.items() if k not in ("wall_time", "cpu_time",
+                                                                 "instantiations")}
     assert drop(reused) == drop(fresh) == drop(fresh2)
     assert fresh["status"] == "completed"
 
