@@ -127,7 +127,8 @@ def main(argv=None) -> int:
               "all_completed": completed}
     rows = [{"pair": i, "load_1min_at_start": p["load_1min"],
              "serial_wall_s": p["serial"].wall_time, "dask_wall_s": p["dist"].wall_time,
-             "cluster_start_s": p["startup"], "speedup": p["serial"].wall_time / p["dist"].wall_time,
+             "cluster_start_s": p["startup"],
+             "speedup": p["serial"].wall_time / p["dist"].wall_time,
              "speedup_with_start": p["serial"].wall_time / (p["dist"].wall_time + p["startup"]),
              "serial_sum_run_wall_s": p["serial_run_sum"], "dask_sum_run_wall_s": p["dist_run_sum"],
              "serial_sum_run_cpu_s": p["serial_cpu_sum"], "dask_sum_run_cpu_s": p["dist_cpu_sum"],

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .experiment import DEFAULT_FMU, REPO, ensure_fmu
-from .sweep_grid import CONTROLLERS, SpecError, SweepSpec, fmu_name_table, model_digest, \
+from .sweep_grid import SpecError, SweepSpec, fmu_name_table, model_digest, \
     split_assignment
 from .sweep_results import ResultStore, SweepProgress, columns_for, full_row, plot_summary
 from .sweep_run import COMPLETED, CRASHED, FMUShipment, IgnoreSigint, code_digest, dask_task, \

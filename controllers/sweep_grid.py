@@ -75,7 +75,8 @@ def parse_values(text: str) -> list[str] | tuple[float, float, int]:
         except ValueError:
             raise SpecError(f"range must be lo:hi:n with numbers, got {text!r}") from None
         if not (math.isfinite(lo) and math.isfinite(hi)) or n != int(n) or n < 1:
-            raise SpecError(f"range lo:hi:n needs finite lo, hi and an integer n >= 1, got {text!r}")
+            raise SpecError(f"range lo:hi:n needs finite lo, hi and an integer n >= 1, "
+                            f"got {text!r}")
         if n == 1 and lo != hi:
             raise SpecError(f"range {text!r} has one point but lo != hi")
         return lo, hi, int(n)
