@@ -9,9 +9,11 @@ Short reduced-fidelity experiments (0.5–1 s) keep the file at about a minute.
 import csv
 import math
 import os
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 import zlib
 from itertools import product
 from pathlib import Path
@@ -152,6 +154,30 @@ def test_second_invocation_runs_nothing_new_and_extends(cluster, tmp_path):
     assert [float(r["rho"]) for r in got] == list(draws)
     assert {r["seed"] for r in got} == {"5"}
     assert (out / "runs.csv").read_bytes().startswith(before)
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
+    """SIGINT to the command's process group (what Ctrl-C in a terminal does, workers included)
+    once a run is recorded: exit 130, no traceback, the rows stay and a re-run completes."""
+    out = tmp_path / "int"
+    args = [sys.executable, "-m", "controllers.sweep", "--fmu", built_fmu(), "--no-progress",
+            "--sweep", "gain_scale=0.5:2:6", "--t-end", "0.5", "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(args, cwd=REPO, env=env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "runs.csv").exists() and len((out / "runs.csv").read_text().splitlines()) > 1:
+            break
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stdout + stderr
+    assert "interrupted by Ctrl-C" in stderr and "Traceback" not in stderr, stderr
+    kept = rows(out)
+    assert 1 <= len(kept) < 6 and {r["status"] for r in kept} == {"completed"}
+    again = sweep("--sweep", "gain_scale=0.5:2:6", "--t-end", "0.5", "--serial", "--out", str(out))
+    assert again.returncode == 0 and f"skipped {len(kept)};" in again.stdout
+    assert len(rows(out)) == 6
 
 
 def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):
