@@ -52,11 +52,12 @@ def versions() -> dict:
     import ngsolve
     import numpy
     import platform
+    from importlib import metadata
 
     return {"python": platform.python_version(), "dask": dask.__version__,
             "distributed": distributed.__version__, "ngsolve": ngsolve.__version__,
             "numpy": numpy.__version__, "fmpy": fmpy.__version__, "control": control.__version__,
-            "pythonfmu": "0.7.0"}
+            "pythonfmu": metadata.version("pythonfmu")}
 
 
 def compare(a: dict, b: dict) -> list[str]:
@@ -133,6 +134,7 @@ def main(argv=None) -> int:
              "serial_sum_run_wall_s": p["serial_run_sum"], "dask_sum_run_wall_s": p["dist_run_sum"],
              "serial_sum_run_cpu_s": p["serial_cpu_sum"], "dask_sum_run_cpu_s": p["dist_cpu_sum"],
              "identical_rows": not diffs} for i, p in enumerate(pairs)]
+    header["speedup_bound_from_cpu"] = f"{workers_bound(rows, args.workers):.3f}"
     write_csv(args.out, rows, header)
     write_markdown(args.out.with_suffix(".md"), rows, header, diffs, best_s, best_d)
     print(f"best serial {best_s:.2f} s, best {args.workers} workers {best_d:.2f} s: speed-up "
@@ -173,7 +175,8 @@ def write_markdown(path: Path, rows, header, diffs, best_s, best_d):
               "both modes but wall well above CPU means the runs waited for a core held by "
               "other processes (the machine is shared): the measured speed-up is then "
               "understated. With idle cores it is bounded by "
-              f"{workers_bound(rows):.2f}× (2 × Σ CPU serial / Σ CPU 2 workers, best pair), "
+              f"{header['speedup_bound_from_cpu']}× (2 × Σ CPU serial / Σ CPU 2 workers, best "
+              "pair), "
               "the Dask path's own CPU overhead included.", "", "Machine and versions:", ""]
     lines += [f"- {k}: {v}" for k, v in header.items()]
     path.write_text("\n".join(lines) + "\n")
