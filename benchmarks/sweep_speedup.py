@@ -96,7 +96,7 @@ def run_pair(spec, fmu, workers: int, tmp: Path, i: int) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--repeat", type=int, default=2,
+    ap.add_argument("--repeat", type=int, default=3,
                     help="serial/distributed pairs, alternating; the best of each is reported")
     ap.add_argument("--out", type=Path, default=RESULTS / "sweep_speedup.csv")
     args = ap.parse_args(argv)
