@@ -203,8 +203,10 @@ def _heat_map(fig, ax, rows, grid, dims, metric):
             v = math.inf  # completed but never settled: worse than any settled run
         z[i, j] = v if math.isnan(z[i, j]) else max(z[i, j], v)
     shown = np.where(np.isinf(z), np.nan, z)
-    im = ax.imshow(np.ma.masked_invalid(shown), origin="lower", aspect="auto", cmap="viridis")
-    im.cmap.set_bad("0.8")
+    import matplotlib
+
+    cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.8")
+    im = ax.imshow(np.ma.masked_invalid(shown), origin="lower", aspect="auto", cmap=cmap)
     if z.size <= 150:  # values in the cells; white on the dark end of the colour map
         for (i, j), v in np.ndenumerate(z):
             text = "failed" if failed[i, j] else ("n.s." if math.isinf(v) else f"{v:.3g}")

@@ -8,12 +8,12 @@ the wall time. It never raises for a failed run: an FMU that refuses (initializa
 invalid parameter, or a discarded step) gives status "discarded" with the FMU's message, any other
 exception "crashed" with the error.
 
-FMU instances: each process keeps ONE instantiated FMU per FMU file (`_Slot`) and reuses it for
-every run through fmi2Reset (terminate → reset → setupExperiment → parameters → initialization),
+FMU instances: each process keeps ONE instantiated FMU per FMU file (`_Slot`; per thread, and
+the command's workers have one thread) and reuses it for every run through fmi2Reset (terminate → reset → setupExperiment → parameters → initialization),
 the pattern of FMPy's parameter-variation example, so instantiation (loading the export library,
 starting the embedded model) is paid once per process. pythonfmu 0.7.0 implements fmi2Reset by
 re-creating the Python slave object, so every parameter is back at its start value and can be set
-again; tests/test_sweep.py checks that a reused instance gives the same bits as a fresh one. After
+again (tests/test_fmu_step_api.py checks the defaults after reset); tests/test_sweep.py checks that a reused instance gives the same bits as a fresh one. After
 a crash (an exception that may have left the instance in any state) and for a retry the instance
 is freed and a fresh one is made.
 
@@ -246,8 +246,9 @@ def run_config(cfg: dict, fmu_path: str, attempt: int = 1, fresh: bool = False) 
 
     attempt: 1 for the first try; a retry (attempt > 1) or fresh=True starts on a new instance.
     Row: key, status, message, attempts, worker, wall_time and cpu_time (of this thread) [s],
-    instantiations (of this
-    process's instance so far), every METRICS and EXTRA value (NaN if the run did not complete).
+    instantiations (of this thread's instance so far), every METRICS and EXTRA value (NaN if the
+    run did not complete). A discarded step ends the run: its row keeps the FMU's message, not
+    the metrics of the part that ran.
     """
     slot = slot_for(fmu_path)
     if fresh or attempt > 1:

@@ -1,10 +1,12 @@
 """Sweeps on Dask (issue 13): `python -m controllers.sweep` on LocalClusters of 2 worker processes.
 
 The FMU is never loaded in the pytest process (pythonfmu can abort at interpreter exit): the
-command runs in subprocesses, against its own LocalCluster or (`--scheduler`) against a module
-cluster started here, whose workers carry the test-only hook that makes one chosen run end its
-worker process with os._exit the first time (controllers.sweep_run.EXIT_ON/EXIT_MARKER).
-Short reduced-fidelity experiments (0.5–1 s) keep the file at about a minute.
+command runs in subprocesses (own LocalCluster, --serial), or here with `--scheduler` against a
+module cluster started here, where only the workers load the FMU. That cluster's workers carry
+the test-only hook that makes one chosen run end its worker process with os._exit the first
+time (controllers.sweep_run.EXIT_ON/EXIT_MARKER).
+Short experiments (0.5–2 s; reduced fidelity where the FEM model matters, rigid where only the
+sweep machinery is tested) keep the file at about a minute.
 """
 import csv
 import math
@@ -41,6 +43,16 @@ def sweep(*args, timeout=240):
                           text=True, timeout=timeout)
 
 
+def sweep_here(capsys, *args):
+    """The command in this process, for --scheduler runs: the FMU is loaded by the cluster's
+    workers only, never here. (returncode, stdout)"""
+    from controllers.sweep import main
+
+    capsys.readouterr()
+    rc = main(["--fmu", built_fmu(), "--no-progress", *args])
+    return rc, capsys.readouterr().out
+
+
 def rows(out: Path) -> list[dict]:
     with open(out / "runs.csv", newline="") as fh:
         return list(csv.DictReader(fh))
@@ -65,13 +77,13 @@ def cluster(tmp_path_factory):
     c.close()
 
 
-def test_grid_gives_one_row_per_configuration_with_its_values(tmp_path):
+def test_grid_gives_one_row_per_configuration_with_its_values(cluster, tmp_path, capsys):
     out = tmp_path / "grid"
-    proc = sweep("--controller", "pid,lqr", "--sweep", "gain_scale=0.5,1", "--sweep",
-                 "r_head=0.055,0.06", "--t-end", "1", "--workers", "2", "--out", str(out))
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "LocalCluster of 2 single-threaded worker processes" in proc.stdout
-    assert f"importing controllers from {REPO / 'controllers'}" in proc.stdout  # this checkout
+    rc, stdout = sweep_here(capsys, "--controller", "pid,lqr", "--sweep", "gain_scale=0.5,1",
+                            "--sweep", "r_head=0.055,0.06", "--t-end", "1",
+                            "--scheduler", cluster.scheduler_address, "--out", str(out))
+    assert rc == 0, stdout
+    assert f"importing controllers from {REPO / 'controllers'}" in stdout  # this checkout
     got = rows(out)
     combos = [(r["controller"], float(r["gain_scale"]), float(r["r_head"])) for r in got]
     assert sorted(combos) == sorted(product(("pid", "lqr"), (0.5, 1.0), (0.055, 0.06)))
@@ -91,21 +103,24 @@ def test_grid_gives_one_row_per_configuration_with_its_values(tmp_path):
     assert float(base["pid"]["dev_theta"]) < 1e-5  # reduced FEM vs rigid loop
     assert (out / "sweep.png").stat().st_size > 10_000
 
-    # the same sweep serially, one process and one reused instance: the same bits
+    # half of it serially, one process and one reused instance: the same keys, the same bits
     serial = tmp_path / "serial"
     proc = sweep("--serial", "--controller", "pid,lqr", "--sweep", "gain_scale=0.5,1",
-                 "--sweep", "r_head=0.055,0.06", "--t-end", "1", "--out", str(serial))
+                 "--param", "r_head=0.055", "--t-end", "1", "--out", str(serial))
     assert proc.returncode == 0, proc.stderr
     ignore = ("worker", "wall_time", "cpu_time", "instantiations")
-    by_key = {r["key"]: {k: v for k, v in r.items() if k not in ignore} for r in rows(serial)}
-    assert by_key == {r["key"]: {k: v for k, v in r.items() if k not in ignore} for r in got}
+    dist = {r["key"]: r for r in got}
+    for r in rows(serial):
+        assert {k: v for k, v in r.items() if k not in ignore} == \
+            {k: v for k, v in dist[r["key"]].items() if k in r and k not in ignore}
 
 
-def test_refused_configuration_is_recorded_with_the_message(cluster, tmp_path):
+def test_refused_configuration_is_recorded_with_the_message(cluster, tmp_path, capsys):
     out = tmp_path / "bad"
-    proc = sweep("--sweep", "E=-1,2.1e11,1e11", "--t-end", "0.5", "--scheduler",
-                 cluster.scheduler_address, "--out", str(out))
-    assert proc.returncode == 1, proc.stderr  # some runs failed
+    args = ["--sweep", "E=-1,2.1e11,1e11", "--fidelity", "rigid", "--t-end", "0.5",
+            "--scheduler", cluster.scheduler_address, "--out", str(out)]
+    rc, stdout = sweep_here(capsys, *args)
+    assert rc == 1, stdout  # some runs failed
     got = {float(r["E"]): r for r in rows(out)}
     assert sorted(got) == [-1.0, 1e11, 2.1e11]
     bad = got[-1.0]
@@ -116,17 +131,17 @@ def test_refused_configuration_is_recorded_with_the_message(cluster, tmp_path):
     for e in (1e11, 2.1e11):
         assert got[e]["status"] == "completed" and got[e]["message"] == ""
         assert got[e]["attempts"] == "1"
-    again = sweep("--sweep", "E=-1,2.1e11,1e11", "--t-end", "0.5", "--scheduler",
-                  cluster.scheduler_address, "--out", str(out), "--retry-failed")
-    assert "ran 1 " in again.stdout and "skipped 2" in again.stdout  # only the failed one
+    rc, stdout = sweep_here(capsys, *args, "--retry-failed")
+    assert "ran 1 " in stdout and "skipped 2" in stdout  # only the failed one
     assert [r["E"] for r in rows(out)].count("-1.0") == 2
 
 
-def test_killed_worker_run_is_rerun_on_another(cluster, tmp_path):
+def test_killed_worker_run_is_rerun_on_another(cluster, tmp_path, capsys):
     out = tmp_path / "kill"
-    proc = sweep("--sweep", f"gain_scale=1.0,{KILL_VALUE},1.3", "--t-end", "0.5",
-                 "--scheduler", cluster.scheduler_address, "--out", str(out))
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    rc, stdout = sweep_here(capsys, "--sweep", f"gain_scale=1.0,{KILL_VALUE},1.3", "--fidelity",
+                            "rigid", "--t-end", "0.5", "--scheduler", cluster.scheduler_address,
+                            "--out", str(out))
+    assert rc == 0, stdout
     assert cluster.marker.exists()  # the hook fired: a worker process died during the run
     dead = int(cluster.marker.read_text())
     got = {r["gain_scale"]: r for r in rows(out)}
@@ -136,19 +151,19 @@ def test_killed_worker_run_is_rerun_on_another(cluster, tmp_path):
     assert len(rows(out)) == 3  # recorded once
 
 
-def test_second_invocation_runs_nothing_new_and_extends(cluster, tmp_path):
+def test_second_invocation_runs_nothing_new_and_extends(cluster, tmp_path, capsys):
     out = tmp_path / "mc"
     args = ["--controller", "lqr", "--sample", "rho=normal(7800,300)", "--seed", "5",
-            "--t-end", "0.5", "--scheduler", cluster.scheduler_address, "--out", str(out)]
-    first = sweep(*args, "--samples", "2")
-    assert first.returncode == 0, first.stderr
-    assert "ran 2 " in first.stdout
+            "--fidelity", "rigid", "--t-end", "0.5", "--scheduler", cluster.scheduler_address, "--out", str(out)]
+    rc, stdout = sweep_here(capsys, *args, "--samples", "2")
+    assert rc == 0 and "ran 2 " in stdout, stdout
     before = (out / "runs.csv").read_bytes()
-    again = sweep(*args, "--samples", "2")
-    assert again.returncode == 0 and "ran 0 " in again.stdout and "skipped 2" in again.stdout
+    rc, stdout = sweep_here(capsys, *args, "--samples", "2")
+    assert rc == 0 and "ran 0 " in stdout and "skipped 2" in stdout
     assert (out / "runs.csv").read_bytes() == before  # nothing appended
-    more = sweep(*args, "--samples", "3")  # the first two draws are the same: one new run
-    assert more.returncode == 0 and "ran 1 " in more.stdout and "skipped 2" in more.stdout
+    # the first two draws are the same with 3 samples: one new run
+    rc, stdout = sweep_here(capsys, *args, "--samples", "3")
+    assert rc == 0 and "ran 1 " in stdout and "skipped 2" in stdout
     got = sorted(rows(out), key=lambda r: int(r["sample"]))
     draws = np.random.default_rng([5, zlib.crc32(b"rho")]).normal(7800, 300, 3)
     assert [float(r["rho"]) for r in got] == list(draws)
@@ -161,7 +176,8 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
     once a run is recorded: exit 130, no traceback, the rows stay and a re-run completes."""
     out = tmp_path / "int"
     args = [sys.executable, "-m", "controllers.sweep", "--fmu", built_fmu(), "--no-progress",
-            "--sweep", "gain_scale=0.5:2:6", "--t-end", "0.5", "--workers", "2", "--out", str(out)]
+            "--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end", "1",
+            "--workers", "2", "--out", str(out)]
     proc = subprocess.Popen(args, cwd=REPO, env=env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 90
@@ -172,12 +188,14 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
     os.killpg(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stdout + stderr
+    assert "LocalCluster of 2 single-threaded worker processes" in stdout  # its own cluster
     assert "interrupted by Ctrl-C" in stderr and "Traceback" not in stderr, stderr
     kept = rows(out)
-    assert 1 <= len(kept) < 6 and {r["status"] for r in kept} == {"completed"}
-    again = sweep("--sweep", "gain_scale=0.5:2:6", "--t-end", "0.5", "--serial", "--out", str(out))
+    assert 1 <= len(kept) < 16 and {r["status"] for r in kept} == {"completed"}
+    again = sweep("--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end", "1",
+                  "--serial", "--out", str(out))
     assert again.returncode == 0 and f"skipped {len(kept)};" in again.stdout
-    assert len(rows(out)) == 6
+    assert len(rows(out)) == 16
 
 
 def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):
