@@ -60,6 +60,33 @@ def versions() -> dict:
             "pythonfmu": metadata.version("pythonfmu")}
 
 
+def autogroup() -> str:
+    """Linux autogroup scheduling: with it on, the CPU is shared fairly between sessions
+    (terminals, jobs) first and between the processes of a session second, so while other
+    sessions are busy this benchmark's session gets about one share, however many workers it
+    runs. 'on, N other busy sessions' (processes of other sessions using > 20 % CPU now)."""
+    try:
+        on = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+        mine = Path("/proc/self/autogroup").read_text().split()[0]
+    except OSError:
+        return "unknown"
+    if not on:
+        return "off"
+    import subprocess
+
+    busy = set()
+    ps = subprocess.run(["ps", "-eo", "pid=,pcpu="], capture_output=True, text=True).stdout
+    for line in ps.splitlines():
+        pid, cpu = line.split()
+        try:
+            group = (Path(f"/proc/{pid}/autogroup").read_text().split() or ["?"])[0]
+        except OSError:
+            continue
+        if float(cpu) > 20 and group != mine:
+            busy.add(group)
+    return f"on, {len(busy)} other busy sessions"
+
+
 def compare(a: dict, b: dict) -> list[str]:
     """Differences between two sweeps' rows (key -> row), ignoring IGNORED columns."""
     diffs = []
@@ -107,7 +134,7 @@ def main(argv=None) -> int:
     fmu = ensure_fmu(DEFAULT_FMU)
     spec = spec_from_args(build_parser().parse_args(ARGS), fmu)
     assert len(spec.runs()) == 16
-    load_before = os.getloadavg()
+    load_before, sessions_before = os.getloadavg(), autogroup()
     with tempfile.TemporaryDirectory(prefix="sweep_bench_") as tmp:
         pairs = [run_pair(spec, fmu, args.workers, Path(tmp), i) for i in range(args.repeat)]
     load_after = os.getloadavg()
@@ -120,6 +147,7 @@ def main(argv=None) -> int:
     header = {"date": _dt.datetime.now().isoformat(timespec="seconds"), "cpu": cpu_model(),
               "cores": os.cpu_count(), "load_avg_before": " ".join(f"{x:.2f}" for x in load_before),
               "load_avg_after": " ".join(f"{x:.2f}" for x in load_after),
+              "autogroup_before": sessions_before, "autogroup_after": autogroup(),
               **versions(), "git_commit": git_commit(), "sweep": " ".join(ARGS),
               "speedup_best": f"{best_s / best_d:.3f}", "rows_identical": not diffs,
               "note": ("HIGH LOAD: load average above 2 on 2 cores, other processes shared the "
@@ -177,7 +205,13 @@ def write_markdown(path: Path, rows, header, diffs, best_s, best_d):
               "understated. With idle cores it is bounded by "
               f"{header['speedup_bound_from_cpu']}× (2 × Σ CPU serial / Σ CPU 2 workers, best "
               "pair), "
-              "the Dask path's own CPU overhead included.", "", "Machine and versions:", ""]
+              "the Dask path's own CPU overhead included.",
+              "- Autogroup (see the header): with Linux autogroup scheduling on and other "
+              "sessions busy, the kernel shares the CPU between sessions first, so this "
+              "benchmark's session gets about one session's share whether it runs one process "
+              "or three; the serial run can get a whole core while the two workers split about "
+              "one. The wall-time speed-up then measures the other sessions, not the sweep.",
+              "", "Machine and versions:", ""]
     lines += [f"- {k}: {v}" for k, v in header.items()]
     path.write_text("\n".join(lines) + "\n")
 
