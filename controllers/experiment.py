@@ -27,15 +27,26 @@ from pathlib import Path
 
 import numpy as np
 
+from .flex import FlexLQR, margins
+from .flexrun import flex_checks, replay_fmu, tip_metrics
 from .lqr import LQR
+from .shaper import ShapedLQR
 from .master import COMPLETED, INTERRUPTED, RunResult, run_closed_loop, write_csv
 from .metrics import format_table, step_metrics
 from .pid import PID, bandwidth_from_torque_budget, place_pid
 from .plants import FMUPlant, PlantStepError, RigidPlant
+from .plotting import plot, plot_flexible
+from .scenes import DEFAULT_SCENE, FLEX_RECORD, SCENES
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_FMU = REPO / "dist" / "FEMPendulum.fmu"
 CONTROLLERS = ("pid", "lqr")
+ALL_CONTROLLERS = ("pid", "lqr", "flex", "tipfb")
+FLEX_COLUMNS = {"peak |δ| [m]": "tip_peak", "residual δ pk [m]": "tip_residual",
+                "residual δ rms [m]": "tip_residual_rms", "GM [dB]": ("gain_margin_db", "{:.1f}"),
+                "PM [deg]": ("phase_margin_deg", "{:.1f}"),
+                "min|1+L|": ("stability_margin", "{:.2f}"),
+                "replay max|Δθ| [rad]": "replay_theta", "replay max|Δδ| [m]": "replay_tip"}
 # saturation = SATURATION_FACTOR · m g ℓ: three times the torque that holds the pendulum
 # horizontal, so two thirds of the actuator remain for accelerating and braking
 SATURATION_FACTOR = 3.0
@@ -78,20 +89,39 @@ def saturation_limit(props) -> float:
     return SATURATION_FACTOR * props.mass * g * props.l_com
 
 
-def make_controller(name: str, props, theta0: float, theta_ref: float, dt: float, u_max: float):
-    """The default design of controller `name` for a step theta0 → theta_ref; (controller, info)."""
-    if name == "pid":
+def make_controller(name: str, props, theta0: float, theta_ref: float, dt: float, u_max: float,
+                    settle_time: float = 2.0, modal=None):
+    """The default design of controller `name` for a step theta0 → theta_ref; (controller, info).
+
+    settle_time [s]: the LQR designs' settling time; modal: (f1 [Hz], κ [m/(N m)]) of the FMU for
+    "flex" (controllers.shaper.ShapedLQR) and "tipfb" (controllers.flex.FlexLQR); a body without
+    a mode (f1 = inf, as at rigid fidelity) gets the rigid LQR."""
+    has_mode = modal is not None and math.isfinite(modal[0]) and modal[1] != 0.0
+    if name == "flex" and has_mode:
+        ctrl = ShapedLQR(props, modal[0], theta_ref, dt, u_max, theta0=theta0,
+                         settle_time=settle_time)
+        info = {"f1": ctrl.f1, "taps": len(ctrl.taps), "K_theta": ctrl.K[0],
+                "K_omega": ctrl.K[1], "K_z": ctrl.K[2], "band": ctrl.band}
+    elif name == "tipfb" and has_mode:
+        ctrl = FlexLQR(props, modal[0], modal[1], theta_ref, dt, u_max, theta0=theta0,
+                       settle_time=settle_time)
+        info = {"f1": ctrl.f1, "kappa": ctrl.kappa, **{f"K{i}": k for i, k in enumerate(ctrl.K)},
+                "band": ctrl.band}
+    elif name in ("flex", "tipfb"):
+        ctrl, info = make_controller("lqr", props, theta0, theta_ref, dt, u_max, settle_time)
+        info["no_mode"] = 1.0
+    elif name == "pid":
         omega_c = bandwidth_from_torque_budget(props, theta0, theta_ref, u_max)
         gains = place_pid(props, theta_ref, omega_c)
         ctrl = PID(gains, dt, u_max)
         info = {"omega_c": omega_c, "kp": gains.kp, "ki": gains.ki, "kd": gains.kd,
                 "tf": gains.tf, "tracking_time": ctrl.tracking_time}
     elif name == "lqr":
-        ctrl = LQR(props, theta_ref, dt, u_max, theta0=theta0)
+        ctrl = LQR(props, theta_ref, dt, u_max, theta0=theta0, settle_time=settle_time)
         info = {"K_theta": ctrl.K[0], "K_omega": ctrl.K[1], "K_z": ctrl.K[2],
                 "feed_forward": ctrl.feed_forward(theta_ref), "band": ctrl.band}
     else:
-        raise ValueError(f"unknown controller {name!r}, choose from {CONTROLLERS}")
+        raise ValueError(f"unknown controller {name!r}, choose from {ALL_CONTROLLERS}")
     return ctrl, info
 
 
@@ -110,6 +140,14 @@ class Config:
     rebuild: bool = False
     plot: bool = True
     progress: bool = True
+    scene: str = DEFAULT_SCENE
+    settle_time: float = 2.0        # [s] LQR design settling time
+    flexible: bool = False          # record tip outputs, tip metrics, FMU replay, flexible plot
+    replay: bool = True             # flexible scenes: replay the torque into the FMU
+
+    @property
+    def record(self) -> tuple:
+        return FLEX_RECORD if self.flexible else ()
 
 
 @dataclass
@@ -121,6 +159,7 @@ class ControllerRun:
     u_max: float
     design: dict
     metrics: dict = field(default_factory=dict)
+    ctrl: object = None
 
 
 def replay_rigid(props, data, theta0: float, omega0: float) -> np.ndarray:
@@ -138,8 +177,9 @@ def run_controller(name: str, cfg: Config, log=print) -> ControllerRun:
         props = plant.rigid_properties()
         theta0, omega0 = plant.initial_state()
         u_max = cfg.u_max if cfg.u_max is not None else saturation_limit(props)
+        modal = plant.modal_properties() if name in ("flex", "tipfb") else None
         ctrl, design = make_controller(name, props, theta0, cfg.setpoint, cfg.h * cfg.substeps,
-                                       u_max)
+                                       u_max, cfg.settle_time, modal)
     except Exception:
         plant.close()
         raise
@@ -147,15 +187,33 @@ def run_controller(name: str, cfg: Config, log=print) -> ControllerRun:
         f"(from the FMU's mesh), saturation {u_max:.4g} N m; design: "
         + ", ".join(f"{k}={v:.4g}" for k, v in design.items()))
     fem = run_closed_loop(plant, ctrl, cfg.setpoint, cfg.duration, cfg.h, cfg.substeps,
-                          progress=cfg.progress, label=f"{name} FEM  ")
-    run = ControllerRun(name, fem, None, props, u_max, design)
+                          progress=cfg.progress, label=f"{name} FEM  ", record=cfg.record)
+    run = ControllerRun(name, fem, None, props, u_max, design, ctrl=ctrl)
     if fem.status == INTERRUPTED:
         return run
     ctrl.reset()
     run.rigid = run_closed_loop(RigidPlant(props, theta0, omega0), ctrl, cfg.setpoint,
-                                cfg.duration, cfg.h, cfg.substeps)  # fast: no progress bar
+                                cfg.duration, cfg.h, cfg.substeps,
+                                record=cfg.record)  # fast: no progress bar
     run.metrics = evaluate(run, cfg, theta0, omega0)
+    if cfg.flexible:
+        evaluate_flexible(run, cfg, log)
     return run
+
+
+def evaluate_flexible(run: ControllerRun, cfg: Config, log=print):
+    """Tip metrics of both loops, the design margins, and (if cfg.replay) the open-loop FMU
+    replay of the recorded torque, into run.metrics."""
+    design = margins(run.ctrl) if hasattr(run.ctrl, "K") else {}
+    for label, res in (("fem", run.fem), ("rigid", run.rigid)):
+        if res is not None and len(res.data) > 1 and label in run.metrics:
+            run.metrics[label].update(tip_metrics(res.data["time"], res.data["tip_deflection"]))
+            run.metrics[label].update(design)
+    if cfg.replay and run.fem.status == COMPLETED and "fem" in run.metrics:
+        t0 = time.perf_counter()
+        run.metrics["fem"].update(replay_fmu(cfg.fmu, cfg.fmu_params, run.fem.data))
+        log(f"[{run.name}] open-loop FMU replay of the recorded torque: "
+            f"{time.perf_counter() - t0:.1f} s wall")
 
 
 def evaluate(run: ControllerRun, cfg: Config, theta0: float, omega0: float) -> dict:
@@ -189,7 +247,7 @@ def combined_table(runs: list[ControllerRun]) -> np.ndarray:
         for loop, res in (("fem", r.fem), ("rigid", r.rigid)):
             if res is None:
                 continue
-            for sig in ("theta", "omega", "Mz"):
+            for sig in [n for n in res.data.dtype.names if n not in ("time", "theta_ref")]:
                 col = np.full(n, np.nan)
                 col[:len(res.data)] = res.data[sig]
                 cols.append((f"{r.name}_{loop}_{sig}", col))
@@ -199,51 +257,11 @@ def combined_table(runs: list[ControllerRun]) -> np.ndarray:
     return table
 
 
-def plot(runs: list[ControllerRun], cfg: Config, path: Path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, len(runs), figsize=(6.5 * len(runs), 8.5), sharex=True,
-                             squeeze=False)
-    for j, r in enumerate(runs):
-        ax_th, ax_mz, ax_dev = axes[:, j]
-        fem = r.fem.data
-        ax_th.plot(fem["time"], fem["theta_ref"], color="0.6", lw=1, ls=":", label="θ_ref")
-        ax_th.plot(fem["time"], fem["theta"], lw=1.8, label="FEM (FMU)")
-        ax_mz.plot(fem["time"], fem["Mz"], lw=1.8, label="FEM (FMU)")
-        if r.rigid is not None:
-            rig = r.rigid.data
-            ax_th.plot(rig["time"], rig["theta"], lw=1.2, ls="--", label="rigid ODE")
-            ax_mz.plot(rig["time"], rig["Mz"], lw=1.2, ls="--", label="rigid ODE")
-            n = min(len(fem), len(rig))
-            ax_dev.semilogy(fem["time"][:n], np.abs(fem["theta"][:n] - rig["theta"][:n]) + 1e-16,
-                            lw=1.2, label="|θ_FEM − θ_rigid|")
-        ax_dev.semilogy(fem["time"], np.abs(fem["theta"] - fem["theta_ref"]) + 1e-16, lw=1.2,
-                        label="|θ_FEM − θ_ref|")
-        ax_dev.axhline(1e-3, color="k", lw=0.8, ls=":", label="1e-3 rad")
-        for s in (-1, 1):
-            ax_mz.axhline(s * r.u_max, color="r", lw=0.8, ls=":")
-        ax_th.set_title(f"{r.name.upper()}: θ 0 → {cfg.setpoint:.4g} rad, gravity "
-                        f"(saturation ±{r.u_max:.3g} N m)")
-        ax_th.set_ylabel("θ [rad]")
-        ax_mz.set_ylabel("Mz [N m]")
-        ax_dev.set_ylabel("error [rad]")
-        ax_dev.set_xlabel("time [s]")
-        ax_dev.set_ylim(1e-9, 10)
-        for ax in (ax_th, ax_mz, ax_dev):
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def metrics_rows(runs: list[ControllerRun]):
+def metrics_rows(runs: list[ControllerRun], fmu_label: str = "FEM"):
     rows = []
     for r in runs:
-        for loop, label in (("fem", "FEM"), ("rigid", "rigid")):
+        for loop, label in (("fem", fmu_label), ("rigid", "rigid ODE" if fmu_label != "FEM"
+                                                  else "rigid")):
             m = r.metrics.get(loop)
             if m and "rise_time" in m:
                 rows.append((f"{r.name.upper()} {label}", m))
@@ -300,17 +318,22 @@ def run_experiment(cfg: Config, log=print) -> tuple[list[ControllerRun], int]:
                         f"g {float(p.g)!r} m/s^2")
     write_csv(csv_path, table, comments)
     log(f"wrote {csv_path}")
+    fidelity = str(cfg.fmu_params.get("fidelity", "auto"))
     if cfg.plot and runs:
         png = cfg.out / "closed_loop.png"
-        plot(runs, cfg, png)
+        if cfg.flexible:
+            plot_flexible(runs, cfg, png, fidelity)
+        else:
+            plot(runs, cfg, png)
         log(f"wrote {png}")
-    rows = metrics_rows(runs)
+    rows = metrics_rows(runs, f"FMU {fidelity}" if cfg.flexible else "FEM")
     if rows:
         log("")
-        log(format_table(rows, extra={"max|θ_FEM−θ_rigid| [rad]": "dev_theta",
-                                      "rigid replay max|Δθ| [rad]": "replay"}))
+        log(format_table(rows, extra=FLEX_COLUMNS if cfg.flexible else
+                         {"max|θ_FEM−θ_rigid| [rad]": "dev_theta",
+                          "rigid replay max|Δθ| [rad]": "replay"}))
     log("")
-    for text, ok in checks(runs):
+    for text, ok in checks(runs) + (flex_checks(runs, fidelity) if cfg.flexible else []):
         log(f"  [{'PASS' if ok else 'FAIL'}] {text}")
     return runs, code
 
@@ -330,16 +353,26 @@ def build_parser() -> argparse.ArgumentParser:
                     "with the same controllers on the rigid ODE. Writes closed_loop.csv and "
                     "closed_loop.png to the output folder and prints the metrics table.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--controller", choices=("pid", "lqr", "both"), default="both",
-                    help="which controller(s) to run")
-    ap.add_argument("--setpoint", type=float, default=math.pi / 2, help="θ_ref [rad]")
-    ap.add_argument("--duration", type=float, default=5.0, help="simulated time [s]")
-    ap.add_argument("--dt", type=float, default=0.01, help="communication step [s]")
+    ap.add_argument("--scene", choices=tuple(SCENES), default=DEFAULT_SCENE,
+                    help="; ".join(f"{s.name}: {s.description}" for s in SCENES.values()))
+    ap.add_argument("--controller", choices=("pid", "lqr", "flex", "tipfb", "both", "all"),
+                    help="which controller(s) to run: flex = LQR with the moving-average input "
+                         "shaper at f1, tipfb = LQR with tip-deflection feedback (unstable on the "
+                         "soft FEM: spillover), both = pid and lqr, all = every one (default: the "
+                         "scene's; steel: both, soft: lqr and flex)")
+    ap.add_argument("--setpoint", type=float, help="θ_ref [rad] (default: the scene's; steel "
+                                                   "π/2, soft 0.2)")
+    ap.add_argument("--duration", type=float, help="simulated time [s] (default: the scene's; "
+                                                   "steel 5, soft 3)")
+    ap.add_argument("--dt", type=float, help="communication step [s] (default: the scene's; "
+                                             "steel 0.01, soft 0.0025)")
     ap.add_argument("--substeps", type=int, default=1,
                     help="controller runs every SUBSTEPS communication steps (ZOH in between)")
     ap.add_argument("--u-max", type=float, default=None,
-                    help=f"torque saturation [N m] (default {SATURATION_FACTOR:g}·m·g·ℓ of the "
-                         "FMU's mesh, about 5.8 N m)")
+                    help=f"torque saturation [N m] (default: the scene's; steel "
+                         f"{SATURATION_FACTOR:g}·m·g·ℓ of the FMU's mesh, about 5.8 N m; soft 1)")
+    ap.add_argument("--no-replay", action="store_true",
+                    help="flexible scenes: skip the open-loop FMU replay of the torque")
     fmu = ap.add_argument_group("FMU")
     fmu.add_argument("--fmu", type=Path, default=DEFAULT_FMU,
                      help="FMU path; built with build_fmu.py if missing or stale")
@@ -365,18 +398,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args) -> Config:
-    params = {}
+    scene = SCENES[args.scene]
+    params = dict(scene.fmu_params)
     for name, flag in (("maxh", args.maxh), ("dt_max", args.dt_max),
                        ("fidelity", args.fidelity), ("order", args.order),
                        ("scheme", args.scheme)):
         if flag is not None:
             params[name] = flag
     params.update(dict(args.param))
-    return Config(controllers=CONTROLLERS if args.controller == "both" else (args.controller,),
-                  setpoint=args.setpoint, duration=args.duration, h=args.dt,
-                  substeps=args.substeps, u_max=args.u_max, fmu=args.fmu, fmu_params=params,
-                  out=args.out, rebuild=args.rebuild, plot=not args.no_plot,
-                  progress=not args.no_progress)
+    pick = lambda value, default: default if value is None else value
+    names = {None: scene.controllers, "both": CONTROLLERS, "all": ALL_CONTROLLERS}
+    return Config(controllers=names.get(args.controller, (args.controller,)),
+                  setpoint=pick(args.setpoint, scene.setpoint),
+                  duration=pick(args.duration, scene.duration), h=pick(args.dt, scene.h),
+                  substeps=args.substeps, u_max=pick(args.u_max, scene.u_max), fmu=args.fmu,
+                  fmu_params=params, out=args.out, rebuild=args.rebuild, plot=not args.no_plot,
+                  progress=not args.no_progress, scene=scene.name,
+                  settle_time=scene.settle_time, flexible=scene.flexible,
+                  replay=not args.no_replay)
 
 
 def main(argv=None) -> int:

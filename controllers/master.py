@@ -104,13 +104,22 @@ def _reference(theta_ref):
     return theta_ref if callable(theta_ref) else (lambda t, v=float(theta_ref): v)
 
 
+def record_dtype(extra=()) -> np.dtype:
+    """RECORD_DTYPE followed by one float column per extra plant output (e.g. tip_deflection)."""
+    return np.dtype(RECORD_DTYPE.descr + [(name, "f8") for name in extra])
+
+
 def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, substeps: int = 1,
-                    t0: float = 0.0, progress: bool = False, label: str = "") -> RunResult:
+                    t0: float = 0.0, progress: bool = False, label: str = "",
+                    record: tuple = ()) -> RunResult:
     """Run controller and plant in closed loop on t0, t0 + h, ..., t0 + n h with n = round(t_end/h).
 
     theta_ref: setpoint [rad], a number or a callable of time. controller: has `update(theta_ref,
     theta, omega) -> Mz` and `dt == substeps * h` (checked). The plant is initialized here if it
     is not yet and is closed on return.
+    record: names of further plant outputs (`plant.extra_outputs(names)`) read at every point and
+    recorded as extra columns after RECORD_DTYPE's. A controller with a `measurements` attribute
+    (names of such outputs; they must be in `record`) gets them as keyword arguments of `update`.
     """
     if not (h > 0 and math.isfinite(h)):
         raise ValueError(f"communication step must be finite and > 0, got {h!r}")
@@ -125,8 +134,12 @@ def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, subste
     if ts is not None and not math.isclose(ts, substeps * h, rel_tol=1e-12):
         raise ValueError(f"controller samples every {ts!r} s but the master calls it every "
                          f"{substeps} x {h!r} s")
+    record = tuple(record)
+    measured = tuple(getattr(controller, "measurements", ()))
+    if not set(measured) <= set(record):
+        raise ValueError(f"the controller measures {measured} but only {record} are recorded")
     ref = _reference(theta_ref)
-    data = np.zeros(n + 1, dtype=RECORD_DTYPE)
+    data = np.zeros(n + 1, dtype=record_dtype(record))
     rows, status, message = 0, COMPLETED, ""
     bar = Progress(n, label) if progress else None
     start = time.perf_counter()
@@ -137,10 +150,12 @@ def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, subste
             for k in range(n + 1):
                 t = t0 + k * h  # multiplied, not accumulated: the grid does not drift
                 theta, omega = plant.outputs()
+                extra = tuple(plant.extra_outputs(record)) if record else ()
                 r = ref(t)
                 if k % substeps == 0:
-                    Mz = float(controller.update(r, theta, omega))
-                data[k] = (t, theta, omega, Mz, r)
+                    kw = {name: extra[record.index(name)] for name in measured}
+                    Mz = float(controller.update(r, theta, omega, **kw))
+                data[k] = (t, theta, omega, Mz, r) + extra
                 rows = k + 1
                 if k == n:
                     break

@@ -63,13 +63,15 @@ def step_metrics(t, theta, Mz, theta_ref: float, hold_window: float = 1.0,
 
 def format_table(rows: list[tuple[str, dict]], extra: dict[str, str] | None = None) -> str:
     """Plain-text table: one row per (label, metrics dict); extra = {header: key} columns with
-    values already present in the dicts (formatted with {:.2e})."""
+    values already present in the dicts (formatted with {:.2e}), or {header: (key, format)}."""
     extra = extra or {}
     headers = ["run"] + [f"{h} [{u}]" for _, h, u, _ in METRIC_COLUMNS] + list(extra)
     body = []
     for label, m in rows:
         cells = [label] + [fmt.format(m[k]) for k, _, _, fmt in METRIC_COLUMNS]
-        cells += ["{:.2e}".format(m[k]) if k in m else "-" for k in extra.values()]
+        for spec in extra.values():
+            k, fmt = (spec, "{:.2e}") if isinstance(spec, str) else spec
+            cells.append(fmt.format(m[k]) if k in m else "-")
         body.append(cells)
     widths = [max(len(r[i]) for r in [headers] + body) for i in range(len(headers))]
     line = lambda cells: "| " + " | ".join(c.rjust(w) for c, w in zip(cells, widths)) + " |"

@@ -24,6 +24,9 @@ FMU_NAME_THETA, FMU_NAME_OMEGA, FMU_NAME_TORQUE = "theta", "omega", "Mz"
 # names of the mass properties if the FMU exposes them (calculated parameters or outputs)
 FMU_MASS_NAMES = ("mass", "inertia", "l_com")
 
+# outputs that are identically zero for a rigid body (RigidPlant.extra_outputs)
+RIGID_ZERO_OUTPUTS = ("tip_deflection", "root_strain")
+
 FMI2_ERROR = 3  # fmi2Status: OK 0, Warning 1, Discard 2, Error 3, Fatal 4
 
 
@@ -61,6 +64,13 @@ class RigidPlant:
 
     def rigid_properties(self):
         return self.props
+
+    def extra_outputs(self, names):
+        """The elastic outputs of a rigid body: 0 for tip_deflection and root_strain."""
+        unknown = set(names) - set(RIGID_ZERO_OUTPUTS)
+        if unknown:
+            raise ValueError(f"the rigid plant has no output {sorted(unknown)}")
+        return [0.0 for _ in names]
 
     def close(self):
         pass
@@ -200,6 +210,17 @@ class FMUPlant:
     def get_real(self, names):
         """Values of the named Real variables (e.g. extra outputs like energy)."""
         return self._fmu.getReal([self.variables[n].valueReference for n in names])
+
+    def extra_outputs(self, names):
+        """Values of further outputs (e.g. tip_deflection, root_strain), as for the master."""
+        return self.get_real(list(names))
+
+    def modal_properties(self):
+        """(f1 [Hz], tip_compliance κ [m/(N m)]) of the FMU's body (rigid fidelity: inf, 0)."""
+        if not self._initialized:
+            raise RuntimeError("initialize the FMU before reading its modal properties")
+        f1, kappa = self.get_real(["f1", "tip_compliance"])
+        return f1, kappa
 
     def step(self, Mz: float, t: float, h: float):
         from fmpy.fmi1 import FMICallException

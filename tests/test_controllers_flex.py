@@ -1,0 +1,165 @@
+"""The flexibility-aware design (controllers/flex.py) against closed forms and an independent
+computation, the tip metrics, and the scene configuration of the experiment's CLI."""
+import math
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg
+
+from controllers.experiment import build_parser, config_from_args, make_controller
+from controllers.flex import FlexLQR, loop_at_input, margins, rigid_mode_model
+from controllers.flexrun import tip_metrics
+from controllers.lqr import LQR
+from controllers.metrics import format_table
+from fmu_pendulum.rigid import RigidProperties
+
+# the soft scene's body as the FMU reports it at maxh 0.06 (gravity off)
+PROPS = RigidProperties(1.084298, 0.04422694, 0.1816510, 0.0)
+F1, KAPPA, REF, H, UMAX = 20.684, -1.1316e-4, 0.2, 0.0025, 1.0
+BIAS = 1e-4  # [m]
+
+
+@pytest.fixture(scope="module")
+def flex():
+    return FlexLQR(PROPS, F1, KAPPA, REF, H, UMAX, settle_time=0.5)
+
+
+def test_model_has_the_mode_and_the_tip_compliance():
+    sys = rigid_mode_model(PROPS, F1, KAPPA, REF)
+    w1 = 2 * math.pi * F1
+    poles = np.sort(np.abs(np.linalg.eigvals(sys.A)))
+    assert poles[:2] == pytest.approx([0.0, 0.0], abs=1e-12)  # the rigid double integrator
+    assert poles[2:] == pytest.approx([w1, w1], rel=1e-12)
+    # quasi-static tip deflection per torque: δ/Mz at s = 0 of the mode alone is κ
+    mode = control.ss(sys.A[2:, 2:], sys.B[2:], [[1.0, 0.0]], 0.0)
+    assert control.dcgain(mode) == pytest.approx(KAPPA, rel=1e-12)
+
+
+def test_gains_are_dlqr_of_the_zoh_model(flex):
+    # independent: ZOH by the matrix exponential of [[A, B], [0, 0]] and the Riccati solution
+    # of scipy, against python-control's c2d + dlqr inside FlexLQR
+    sys = rigid_mode_model(PROPS, F1, KAPPA, REF)
+    n = 4
+    blk = np.zeros((n + 1, n + 1))
+    blk[:n, :n], blk[:n, n:] = sys.A, sys.B
+    e = scipy.linalg.expm(blk * H)
+    a = np.zeros((5, 5))
+    a[:4, :4], a[4, 0], a[4, 4] = e[:n, :n], H, 1.0
+    b = np.zeros((5, 1))
+    b[:4] = e[:n, n:]
+    np.testing.assert_allclose(flex.A, a, rtol=1e-10, atol=1e-14)
+    p = scipy.linalg.solve_discrete_are(a, b, flex.Q, flex.R)
+    k = np.linalg.solve(flex.R + b.T @ p @ b, b.T @ p @ a)[0]
+    np.testing.assert_allclose(flex.K, k, rtol=1e-6)
+    assert np.all(np.abs(flex.closed_loop_poles) < 1)
+    assert np.all(np.abs(flex.estimator_poles) < 1)
+
+
+def test_mode_is_damped_and_rigid_poles_match_the_rigid_lqr(flex):
+    rigid = LQR(PROPS, REF, H, UMAX, settle_time=0.5)
+    s = np.log(flex.closed_loop_poles) / H
+    zeta = -s.real / np.abs(s)
+    mode = np.abs(np.abs(s) - 2 * math.pi * F1) < 0.1 * 2 * math.pi * F1
+    # the mode gets damping (the FEM body has none); the rigid motion keeps its speed: the
+    # slowest poles within 5 % of the rigid LQR's (17.2 rad/s measured, 16.8 here)
+    assert mode.sum() == 2 and zeta[mode].min() > 0.05
+    slow = np.sort(np.abs(s))[:2]
+    s_r = np.sort(np.abs(np.log(rigid.closed_loop_poles) / H))[:2]
+    np.testing.assert_allclose(slow, s_r, rtol=0.05)
+
+
+def test_loop_closes_to_the_separation_principle_poles(flex):
+    for ctrl, expected in ((flex, np.concatenate([flex.closed_loop_poles,
+                                                  flex.estimator_poles])),
+                           (LQR(PROPS, REF, H, UMAX, settle_time=0.5), None)):
+        loop = loop_at_input(ctrl)
+        cl = np.linalg.eigvals(loop.A - loop.B @ loop.C)
+        expected = ctrl.closed_loop_poles if expected is None else expected
+        np.testing.assert_allclose(np.sort_complex(cl), np.sort_complex(expected), atol=1e-9)
+        m = margins(ctrl)
+        assert m["phase_margin_deg"] > 30  # measured 66.6 (flex), 66.9 (rigid LQR)
+
+
+def simulate_one_mode(ctrl, n=1200):
+    """The design model itself (c2d rigid + one mode) in closed loop with saturation."""
+    sysd = control.c2d(rigid_mode_model(PROPS, F1, KAPPA, REF), H)
+    a, b = np.asarray(sysd.A), np.asarray(sysd.B)[:, 0]
+    x, tips, errs = np.zeros(4), [], []
+    for _ in range(n):
+        kw = {"tip_deflection": x[2] + BIAS} if isinstance(ctrl, FlexLQR) else {}
+        x_abs = x[0]  # θ from 0: the model's δθ is θ itself (θ0 = 0)
+        u = ctrl.update(REF, x_abs, x[1], **kw)
+        assert abs(u) <= UMAX
+        tips.append(x[2])
+        errs.append(x_abs - REF)
+        x = a @ x + b * u
+    return np.array(tips), np.array(errs)
+
+
+def test_flex_design_removes_the_residual_on_its_model(flex):
+    # a constant offset of the measured δ (BIAS, the size of the deflections) is the estimator's
+    # bias state and must leave no vibration and no steady-state error
+    flex.reset()
+    tips, errs = simulate_one_mode(flex)
+    rigid_tips, rigid_errs = simulate_one_mode(LQR(PROPS, REF, H, UMAX, settle_time=0.5))
+    last = slice(-400, None)  # the last second
+    res = np.ptp(tips[last])
+    res_rigid = np.ptp(rigid_tips[last])
+    print(f"residual ptp: flex {res:.2e}, rigid {res_rigid:.2e} m")
+    # measured: rigid 1.25e-4 m (undamped, rings for ever), flex < 1e-12 m
+    assert res_rigid > 5e-5 and res < 1e-3 * res_rigid
+    assert abs(errs[-1]) < 1e-9 and abs(rigid_errs[-1]) < 1e-9
+
+
+def test_flex_without_a_mode_falls_back_to_the_rigid_lqr():
+    ctrl, info = make_controller("flex", PROPS, 0.0, REF, H, UMAX, 0.5, modal=(math.inf, 0.0))
+    assert type(ctrl) is LQR and info["no_mode"] == 1.0
+    with pytest.raises(ValueError, match="no elastic mode"):
+        FlexLQR(PROPS, math.inf, 0.0, REF, H, UMAX)
+
+
+def test_tip_metrics_of_a_sinusoid():
+    t = np.arange(0, 3.0 + 1e-12, H)
+    amp, offset = 2e-5, 3e-4
+    tip = offset + amp * np.sin(2 * math.pi * 20.0 * t) * (t > 0.5) + 5e-4 * (t < 0.5)
+    m = tip_metrics(t, tip)
+    assert m["window_start"] == pytest.approx(2.0)
+    assert m["tip_peak"] == pytest.approx(offset + 5e-4)
+    # 20 whole periods in the last second, 20 samples per period: the mean is the offset and a
+    # sample hits the crest, so the residual is the amplitude
+    assert m["tip_residual"] == pytest.approx(amp, rel=2e-3)
+    assert m["tip_residual_rms"] == pytest.approx(amp / math.sqrt(2), rel=2e-2)
+
+
+def test_format_table_accepts_formats():
+    text = format_table([("X", {"rise_time": 1, "overshoot": 2, "settling_time": 3,
+                                "settling_time_tol": 4, "steady_state_error": 5,
+                                "peak_torque": 6, "gm": 7.123})],
+                        extra={"GM [dB]": ("gm", "{:.1f}"), "missing": "nope"})
+    assert " 7.1 |" in text and " 7.12" not in text and text.rstrip().endswith(" - |")
+
+
+def parse(*argv):
+    return config_from_args(build_parser().parse_args(list(argv)))
+
+
+def test_no_scene_is_todays_experiment():
+    cfg = parse()
+    assert cfg.scene == "steel" and not cfg.flexible and cfg.record == ()
+    assert (cfg.controllers, cfg.setpoint, cfg.duration, cfg.h, cfg.u_max, cfg.settle_time) == \
+        (("pid", "lqr"), math.pi / 2, 5.0, 0.01, None, 2.0)
+    assert cfg.fmu_params == {"fidelity": "full", "scheme": "yoshida4"}
+    assert parse("--scene", "steel").__dict__ == cfg.__dict__
+
+
+def test_soft_scene_and_overrides():
+    cfg = parse("--scene", "soft")
+    assert cfg.flexible and cfg.controllers == ("lqr", "flex")
+    assert cfg.fmu_params["E"] == 1e8 and cfg.fmu_params["gravity"] is False
+    assert (cfg.setpoint, cfg.duration, cfg.h, cfg.u_max) == (0.2, 3.0, 0.0025, 1.0)
+    cfg = parse("--scene", "soft", "--param", "E=2e8", "--maxh", "0.04", "--u-max", "2",
+                "--dt", "0.005", "--controller", "all", "--fidelity", "rigid")
+    assert cfg.fmu_params["E"] == "2e8" and cfg.fmu_params["maxh"] == 0.04
+    assert cfg.fmu_params["fidelity"] == "rigid"
+    assert (cfg.u_max, cfg.h, cfg.controllers) == (2.0, 0.005, ("pid", "lqr", "flex", "tipfb"))
