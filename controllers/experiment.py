@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .flex import FlexLQR, margins
-from .flexrun import flex_checks, replay_fmu, tip_metrics
+from .flexrun import RESIDUAL_WINDOW, flex_checks, replay_fmu, tip_metrics
 from .lqr import LQR
 from .shaper import ShapedLQR
 from .master import COMPLETED, INTERRUPTED, RunResult, run_closed_loop, write_csv
@@ -202,12 +202,14 @@ def run_controller(name: str, cfg: Config, log=print) -> ControllerRun:
 
 
 def evaluate_flexible(run: ControllerRun, cfg: Config, log=print):
-    """Tip metrics of both loops, the design margins, and (if cfg.replay) the open-loop FMU
-    replay of the recorded torque, into run.metrics."""
+    """Tip metrics of both loops (residual over the final min(1 s, duration/3)), the design
+    margins, and (if cfg.replay) the open-loop FMU replay of the recorded torque, into
+    run.metrics."""
     design = margins(run.ctrl) if hasattr(run.ctrl, "K") else {}
     for label, res in (("fem", run.fem), ("rigid", run.rigid)):
         if res is not None and len(res.data) > 1 and label in run.metrics:
-            run.metrics[label].update(tip_metrics(res.data["time"], res.data["tip_deflection"]))
+            run.metrics[label].update(tip_metrics(res.data["time"], res.data["tip_deflection"],
+                                                  min(RESIDUAL_WINDOW, cfg.duration / 3)))
             run.metrics[label].update(design)
     if cfg.replay and run.fem.status == COMPLETED and "fem" in run.metrics:
         t0 = time.perf_counter()

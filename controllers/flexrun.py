@@ -1,8 +1,8 @@
 """Flexible-scene parts of the experiment: tip metrics, open-loop FMU replay, checks.
 
 Residual tip vibration (the issue's "residual after settling"): over the final `window` seconds
-of the run (the hold, which must start after the 1e-3 rad settling time; the experiment checks
-it), peak |δ − mean δ| and RMS (δ − mean δ) [m] of the recorded tip deflection δ. The mean is
+of the run (1 s, or a third of a shorter run; the hold, which must start after the 1e-3 rad
+settling time: the experiment checks it), peak |δ − mean δ| and RMS (δ − mean δ) [m] of the recorded tip deflection δ. The mean is
 removed because a static deflection is not vibration. The peak tip deflection is max |δ| over the
 whole run.
 """
