@@ -213,7 +213,7 @@ def evaluate_flexible(run: ControllerRun, cfg: Config, log=print):
             run.metrics[label].update(design)
     if cfg.replay and run.fem.status == COMPLETED and "fem" in run.metrics:
         t0 = time.perf_counter()
-        run.metrics["fem"].update(replay_fmu(cfg.fmu, cfg.fmu_params, run.fem.data))
+        run.metrics["fem"].update(replay_fmu(cfg.fmu, cfg.fmu_params, run.fem.data, cfg.h))
         log(f"[{run.name}] open-loop FMU replay of the recorded torque: "
             f"{time.perf_counter() - t0:.1f} s wall")
 

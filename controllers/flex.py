@@ -173,19 +173,26 @@ def loop_at_input(ctrl) -> control.StateSpace:
     return control.ss(f, g, h, 0.0, dt)
 
 
-def margins(ctrl) -> dict:
-    """Margins of `loop_at_input(ctrl)` from `control.stability_margins(returnall=True)`.
+def margins(ctrl, n: int = 20_000) -> dict:
+    """Margins of the discrete loop L = `loop_at_input(ctrl)` on a dense grid of n frequencies,
+    logarithmic from 1e-3 rad/s to Nyquist (python-control's frequency response).
 
     The loops have a double integrator and the integral action, so they are conditionally
-    stable: gain_margin_db is the upper gain margin (smallest crossing factor > 1) [dB],
-    gain_reduction_db the lower one (largest factor < 1, negative) [dB], phase_margin_deg the
-    smallest |phase margin| over all gain crossovers [deg], stability_margin min |1 + L| [-].
+    stable (the phase is near -180 deg below crossover) and the classic margins depend on which
+    crossing one picks; `control.stability_margins` returned crossings that changed with the 7th
+    digit of the mass here. Reported: stability_margin min |1 + L| [-] (the distance of the
+    Nyquist curve to -1, robust), phase_margin_deg the smallest 180 − |∠L| over the gain
+    crossovers |L| = 1 [deg], gain_margin_db the upper gain margin 20 log10(1/|L|) at the phase
+    crossovers with |L| < 1 [dB] (inf if there is none).
     """
-    gm, pm, sm, _, _, _ = control.stability_margins(loop_at_input(ctrl), returnall=True)
-    gm, pm = np.atleast_1d(gm), np.atleast_1d(pm)
-    up, down = gm[gm > 1], gm[(gm > 0) & (gm < 1)]
-    db = lambda x: 20.0 * math.log10(x)
-    return {"gain_margin_db": db(up.min()) if len(up) else math.inf,
-            "gain_reduction_db": db(down.max()) if len(down) else -math.inf,
-            "phase_margin_deg": float(np.abs(pm).min()) if len(pm) else math.inf,
-            "stability_margin": float(np.atleast_1d(sm).min())}
+    loop = loop_at_input(ctrl)
+    w = np.logspace(-3, math.log10(math.pi / loop.dt), n)
+    resp = np.asarray(loop(np.exp(1j * w * loop.dt))).reshape(-1)
+    mag, ang = np.abs(resp), np.angle(resp)
+    cross_g = np.nonzero(np.diff(np.sign(mag - 1.0)))[0]
+    pm = [180.0 - abs(math.degrees(ang[i])) for i in cross_g]
+    cross_p = np.nonzero((np.diff(np.sign(resp.imag)) != 0) & (resp.real[:-1] < 0))[0]
+    gm = [-20.0 * math.log10(mag[i]) for i in cross_p if mag[i] < 1.0]
+    return {"gain_margin_db": min(gm) if gm else math.inf,
+            "phase_margin_deg": min(pm) if pm else math.inf,
+            "stability_margin": float(np.abs(1.0 + resp).min())}

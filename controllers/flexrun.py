@@ -30,9 +30,10 @@ def tip_metrics(t, tip, window: float = RESIDUAL_WINDOW) -> dict:
             "window_start": float(t[hold][0])}
 
 
-def replay_fmu(fmu, params: dict, data) -> dict:
-    """Replay the recorded torque Mz[k] on [t_k, t_k+1) open loop into a fresh FMU instance with
-    the same parameters; max |Δθ| [rad] and max |Δδ| [m] against the recorded run."""
+def replay_fmu(fmu, params: dict, data, h: float) -> dict:
+    """Replay the recorded torque Mz[k] on [t_k, t_k + h) open loop into a fresh FMU instance
+    with the same parameters (h [s]: the run's communication step, passed as the master did, not
+    re-derived from the recorded times); max |Δθ| [rad] and max |Δδ| [m] against the run."""
     plant = FMUPlant(fmu, params, instance_name="pendulum_replay")
     plant.initialize(float(data["time"][0]))
     try:
@@ -40,8 +41,7 @@ def replay_fmu(fmu, params: dict, data) -> dict:
         tip = np.empty(len(data))
         th[0], tip[0] = plant.outputs()[0], plant.extra_outputs(["tip_deflection"])[0]
         for k in range(len(data) - 1):
-            plant.step(float(data["Mz"][k]), float(data["time"][k]),
-                       float(data["time"][k + 1] - data["time"][k]))
+            plant.step(float(data["Mz"][k]), float(data["time"][k]), h)
             th[k + 1] = plant.outputs()[0]
             tip[k + 1] = plant.extra_outputs(["tip_deflection"])[0]
     finally:

@@ -163,3 +163,68 @@ def test_soft_scene_and_overrides():
     assert cfg.fmu_params["E"] == "2e8" and cfg.fmu_params["maxh"] == 0.04
     assert cfg.fmu_params["fidelity"] == "rigid"
     assert (cfg.u_max, cfg.h, cfg.controllers) == (2.0, 0.005, ("pid", "lqr", "flex", "tipfb"))
+
+
+# -- the moving-average input shaper (controllers/shaper.py), the scene's flex design ---------
+from controllers.shaper import ShapedLQR, moving_average_taps, shaped_model, shaper_response  # noqa: E402
+
+
+def test_taps_closed_form_for_a_whole_number_of_samples():
+    # f1 = 20 Hz at 400 Hz: exactly 20 samples per period, 20 equal taps; the response is the
+    # Dirichlet kernel sin(π f n dt)/(n sin(π f dt)), zero at every multiple of f1 below Nyquist
+    taps = moving_average_taps(20.0, H)
+    assert len(taps) == 20 and np.all(taps == taps[0]) and taps.sum() == pytest.approx(1, 1e-15)
+    f = np.array([5.0, 20.0, 40.0, 63.06, 76.9, 172.4])
+    closed = np.sin(np.pi * f * 20 * H) / (20 * np.sin(np.pi * f * H))
+    np.testing.assert_allclose(np.abs(shaper_response(taps, f, H)), np.abs(closed), atol=1e-14)
+    assert np.abs(shaper_response(taps, [20.0, 40.0, 60.0], H)).max() < 1e-14
+
+
+def test_taps_for_the_soft_body():
+    taps = moving_average_taps(F1, H)
+    length = 1 / (F1 * H)  # 19.34 samples
+    assert len(taps) == 20 and taps.sum() == pytest.approx(1.0, rel=1e-14)
+    assert taps[:-1] == pytest.approx(np.full(19, 1 / length)) and taps[-1] == pytest.approx(
+        (length - 19) / length)
+    s = np.abs(shaper_response(taps, [F1, 63.06, 76.9, 172.4], H))
+    print("|S| at f1 and the higher modes:", s)
+    # measured: 1.9e-3 at f1 (the fractional last tap is not an exact null), 0.016, 0.066,
+    # 0.028 at the 2nd-4th modes of the soft body
+    assert s[0] < 4e-3 and s[1:].max() < 0.1
+    with pytest.raises(ValueError, match="sample faster"):
+        moving_average_taps(300.0, H)
+
+
+def test_shaped_lqr_is_dlqr_of_the_shaped_model():
+    ctrl = ShapedLQR(PROPS, F1, REF, H, UMAX, settle_time=0.5)
+    a, b = shaped_model(PROPS, REF, H, ctrl.taps)
+    np.testing.assert_array_equal(ctrl.A, a)
+    p = scipy.linalg.solve_discrete_are(a, b, ctrl.Q, ctrl.R)
+    k = np.linalg.solve(ctrl.R + b.T @ p @ b, b.T @ p @ a)[0]
+    np.testing.assert_allclose(ctrl.K, k, rtol=1e-6)
+    # the delay line: feeding u_k through (A, B) gives the plant the FIR-filtered input
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=60)
+    x = np.zeros(len(a))
+    sysd = control.c2d(rigid_mode_model(PROPS, F1, KAPPA, REF), H)
+    ad, bd = np.asarray(sysd.A)[:2, :2], np.asarray(sysd.B)[:2, 0]
+    xp = np.zeros(2)
+    filtered = np.convolve(u, ctrl.taps)[:len(u)]
+    for k_ in range(len(u)):
+        x = a @ x + b[:, 0] * u[k_]
+        xp = ad @ xp + bd * filtered[k_]
+    np.testing.assert_allclose(x[:2], xp, rtol=1e-10, atol=1e-14)
+
+
+def test_shaped_lqr_removes_the_residual_on_the_one_mode_model():
+    shaped = ShapedLQR(PROPS, F1, REF, H, UMAX, settle_time=0.5)
+    tips, errs = simulate_one_mode(shaped)
+    rigid_tips, _ = simulate_one_mode(LQR(PROPS, REF, H, UMAX, settle_time=0.5))
+    res, res_rigid = np.ptp(tips[-400:]), np.ptp(rigid_tips[-400:])
+    print(f"residual ptp: shaped {res:.2e}, rigid {res_rigid:.2e} m")
+    # measured: shaped 7.1e-7, rigid 1.25e-4 m (the shaper's null at f1 is 1.9e-3, not exact)
+    assert res < 2e-2 * res_rigid and abs(errs[-1]) < 1e-9
+    m = margins(shaped)
+    # measured: min |1 + L| 0.935, PM 62.6 deg (the rigid LQR: 0.927, 66.9 deg): the shaper's
+    # delay is designed for, not suffered
+    assert m["stability_margin"] > 0.8 and m["phase_margin_deg"] > 45
