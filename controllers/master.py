@@ -109,18 +109,8 @@ def record_dtype(extra=()) -> np.dtype:
     return np.dtype(RECORD_DTYPE.descr + [(name, "f8") for name in extra])
 
 
-def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, substeps: int = 1,
-                    t0: float = 0.0, progress: bool = False, label: str = "",
-                    record: tuple = ()) -> RunResult:
-    """Run controller and plant in closed loop on t0, t0 + h, ..., t0 + n h with n = round(t_end/h).
-
-    theta_ref: setpoint [rad], a number or a callable of time. controller: has `update(theta_ref,
-    theta, omega) -> Mz` and `dt == substeps * h` (checked). The plant is initialized here if it
-    is not yet and is closed on return.
-    record: names of further plant outputs (`plant.extra_outputs(names)`) read at every point and
-    recorded as extra columns after RECORD_DTYPE's. A controller with a `measurements` attribute
-    (names of such outputs; they must be in `record`) gets them as keyword arguments of `update`.
-    """
+def _check_arguments(controller, t_end: float, h: float, substeps: int) -> int:
+    """Validate the run's grid and the controller's sample time; the number of steps n."""
     if not (h > 0 and math.isfinite(h)):
         raise ValueError(f"communication step must be finite and > 0, got {h!r}")
     if int(substeps) != substeps or substeps < 1:
@@ -134,6 +124,22 @@ def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, subste
     if ts is not None and not math.isclose(ts, substeps * h, rel_tol=1e-12):
         raise ValueError(f"controller samples every {ts!r} s but the master calls it every "
                          f"{substeps} x {h!r} s")
+    return n
+
+
+def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, substeps: int = 1,
+                    t0: float = 0.0, progress: bool = False, label: str = "",
+                    record: tuple = ()) -> RunResult:
+    """Run controller and plant in closed loop on t0, t0 + h, ..., t0 + n h with n = round(t_end/h).
+
+    theta_ref: setpoint [rad], a number or a callable of time. controller: has `update(theta_ref,
+    theta, omega) -> Mz` and `dt == substeps * h` (checked). The plant is initialized here if it
+    is not yet and is closed on return.
+    record: names of further plant outputs (`plant.extra_outputs(names)`) read at every point and
+    recorded as extra columns after RECORD_DTYPE's. A controller with a `measurements` attribute
+    (names of such outputs; they must be in `record`) gets them as keyword arguments of `update`.
+    """
+    n = _check_arguments(controller, t_end, h, substeps)
     record = tuple(record)
     measured = tuple(getattr(controller, "measurements", ()))
     if not set(measured) <= set(record):

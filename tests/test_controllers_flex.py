@@ -228,3 +228,18 @@ def test_shaped_lqr_removes_the_residual_on_the_one_mode_model():
     # measured: min |1 + L| 0.935, PM 62.6 deg (the rigid LQR: 0.927, 66.9 deg): the shaper's
     # delay is designed for, not suffered
     assert m["stability_margin"] > 0.8 and m["phase_margin_deg"] > 45
+
+
+def test_master_records_extra_outputs_and_feeds_the_measurements():
+    from controllers.master import record_dtype, run_closed_loop
+    from controllers.plants import RigidPlant
+
+    ctrl = FlexLQR(PROPS, F1, KAPPA, REF, H, UMAX, settle_time=0.5)
+    with pytest.raises(ValueError, match="measures"):
+        run_closed_loop(RigidPlant(PROPS), ctrl, REF, 0.01, H)  # tip_deflection not recorded
+    res = run_closed_loop(RigidPlant(PROPS), ctrl, REF, 0.05, H,
+                          record=("tip_deflection", "root_strain"))
+    assert res.data.dtype == record_dtype(("tip_deflection", "root_strain"))
+    assert np.all(res.data["tip_deflection"] == 0.0) and len(res.data) == 21
+    with pytest.raises(ValueError, match="no output"):
+        RigidPlant(PROPS).extra_outputs(["energy"])
