@@ -5,10 +5,10 @@ user would) into a session temp folder; every FMU test takes it instead of build
 """
 import pytest
 
-from fmu_helpers import build_fmu
+from fmu_helpers import built_fmu
 
 
 @pytest.fixture(scope="session")
-def fmu_path(tmp_path_factory) -> str:
-    """Path of FEMPendulum.fmu built from this checkout's fmu_pendulum/."""
-    return build_fmu(tmp_path_factory.mktemp("fmu_build"))
+def fmu_path() -> str:
+    """Path of FEMPendulum.fmu built from this checkout's fmu_pendulum/ (once per session)."""
+    return built_fmu()

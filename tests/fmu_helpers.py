@@ -11,8 +11,11 @@
 """
 from __future__ import annotations
 
+import atexit
+import functools
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -33,6 +36,16 @@ def build_fmu(dest: str | os.PathLike) -> str:
     if proc.returncode != 0:
         raise RuntimeError(f"build_fmu.py failed:\n{proc.stdout}\n{proc.stderr}")
     return proc.stdout.strip().splitlines()[-1]
+
+
+@functools.lru_cache(maxsize=None)
+def built_fmu() -> str:
+    """The FMU of this test session: built once into a temporary folder removed at exit (the
+    `fmu_path` fixture of conftest.py returns it; tests that need it outside a fixture, such as
+    the sweep command lines, call it directly)."""
+    dest = tempfile.mkdtemp(prefix="fmu_build_")
+    atexit.register(shutil.rmtree, dest, ignore_errors=True)
+    return build_fmu(dest)
 
 
 def run_driver(fmu: str, driver: str, *, timeout: float = 120, **kwargs) -> dict:
