@@ -3,6 +3,7 @@
     python benchmarks/flex_cost.py            # every scene, ~15-30 min on 2 shared cores
     python benchmarks/flex_cost.py --quick    # steel, soft and slender_2mm, no references
     python benchmarks/flex_cost.py --only soft,soft_torque
+    python benchmarks/flex_cost.py --references soft,slender_2mm   # references for a subset
 
 Scenes (pendulum_lab.flex_scenes): the steel default and the flexible bodies of issue 10, each
 released from θ0 = π/2 under gravity, a torque-driven variant (±2 N m square wave at 1 Hz from
@@ -79,15 +80,16 @@ def worker(c: dict) -> dict:
             "source_hash": source_hash()}
 
 
-def configurations(quick: bool, only: str | None):
+def configurations(quick: bool, only: str | None, references: str | None = None):
     names = list(SCENES)
     if quick:
         names = ["steel", "soft", "slender_2mm"]
     if only:
         names = [n for n in names if n in only.split(",")] or names[:0]
     cfgs = [dict(scene=n, kind="default") for n in names]
+    ref_names = names if references is None else [n for n in names if n in references.split(",")]
     if not quick:
-        cfgs += [dict(scene=n, kind="reference") for n in names]
+        cfgs += [dict(scene=n, kind="reference") for n in ref_names]
     if "steel_hold" in SCENES and (not only or "steel_hold" in only):
         cfgs.append(dict(scene="steel_hold", kind="tutorial"))
     return cfgs
@@ -146,11 +148,13 @@ def main(argv=None):
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="three scenes, no references")
     ap.add_argument("--only", help="comma-separated scene names")
+    ap.add_argument("--references", help="comma-separated scenes that get the converged reference "
+                    "(default: all)")
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
     info, t_start, results = machine_info(), time.perf_counter(), {}
-    for i, c in enumerate(configurations(a.quick, a.only)):
+    for i, c in enumerate(configurations(a.quick, a.only, a.references)):
         r = run_worker(Path(__file__), c)
         results[(c["scene"], c["kind"])] = r
         print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
