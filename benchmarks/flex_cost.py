@@ -129,8 +129,8 @@ def report(rows, info, total, quick):
                   model_source_hashes=",".join(sorted({r.get("source_hash", "?") for r in rows})))
     write_csv(RESULTS / f"flex_cost{'_quick' if quick else ''}.csv", rows, header)
     cols = ["scene", "ndof", "wall_per_sim_s", "wall_over_steel", "newton_per_stage",
-            "refreshes_per_sim_s", "full_newton_per_sim_s", "theta_err_vs_converged",
-            "tip_err_of_peak", "tutorial_over_this"]
+            "refreshes_per_sim_s", "full_newton_per_sim_s", "rejections", "theta_err_vs_converged",
+            "tip_err_of_peak", "tutorial_over_this", "failure"]
     md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
         md.append("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |")
@@ -154,14 +154,22 @@ def main(argv=None):
     if a is None:
         return
     info, t_start, results = machine_info(), time.perf_counter(), {}
+    failed = []
     for i, c in enumerate(configurations(a.quick, a.only, a.references)):
-        r = run_worker(Path(__file__), c)
+        try:
+            r = run_worker(Path(__file__), c)
+        except RuntimeError as e:  # a step failure of the run: recorded, the benchmark goes on
+            failed.append({"scene": c["scene"], "kind": c["kind"],
+                           "failure": str(e).strip().splitlines()[-1][:200]})
+            print(f"[{i + 1}] {c['scene']} {c['kind']}: FAILED {failed[-1]['failure']}", flush=True)
+            continue
         results[(c["scene"], c["kind"])] = r
         print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
               f"{r['newton_per_stage']:.2f} it/stage, dofs {r['ndof']}", flush=True)
     rows = analyse(results)
     for r in rows:
         r["source_hash"] = results[(r["scene"], "default")]["source_hash"]
+    rows += [dict(f, wall_per_sim_s=math.nan) for f in failed if f["kind"] == "default"]
     report(rows, info, round(time.perf_counter() - t_start, 1), a.quick)
 
 

@@ -76,6 +76,27 @@ class RigidPlant:
         pass
 
 
+def fmi_callbacks(log: list):
+    """fmi2CallbackFunctions whose logger appends (status, category, message) to `log`, with
+    fmpy's allocator and its C proxy that formats the printf-style message as a C host would.
+    Keep the returned object referenced for the lifetime of the instance."""
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    def logger(component, instance_name, status, category, message):
+        log.append((int(status), (category or b"").decode("utf-8", "replace"),
+                    (message or b"").decode("utf-8", "replace")))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))
+    return cb
+
+
 class FMUPlant:
     """An FMI 2.0 co-simulation FMU (the FEM pendulum) driven through fmpy's `FMU2Slave`.
 
@@ -122,21 +143,7 @@ class FMUPlant:
 
     # -- lifecycle -----------------------------------------------------------------------------
     def _callbacks(self):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-
-        def logger(component, instance_name, status, category, message):
-            self.log.append((int(status), (category or b"").decode("utf-8", "replace"),
-                             (message or b"").decode("utf-8", "replace")))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        from fmpy.logging import addLoggerProxy
-        addLoggerProxy(byref(cb))  # formats the printf-style message in C before the logger
-        return cb
+        return fmi_callbacks(self.log)
 
     def initialize(self, t0: float = 0.0):
         if self._initialized:

@@ -31,10 +31,9 @@ import socket
 import threading
 import time
 import traceback
-from ctypes import byref
 from pathlib import Path
 
-from .plants import FMI2_ERROR, FMUPlant, PlantStepError
+from .plants import FMI2_ERROR, FMUPlant, PlantStepError, fmi_callbacks
 
 COMPLETED, DISCARDED, CRASHED = "completed", "discarded", "crashed"
 METRICS = ("rise_time", "overshoot", "settling_time", "settling_time_tol", "steady_state_error",
@@ -54,22 +53,7 @@ class _Slot:
         self.instantiations = 0
 
     def _callbacks(self):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-
-        def logger(component, instance_name, status, category, message):
-            self.log.append((int(status), (category or b"").decode("utf-8", "replace"),
-                             (message or b"").decode("utf-8", "replace")))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(byref(cb))  # printf-formats the message as a C host would
-        return cb
+        return fmi_callbacks(self.log)
 
     def acquire(self, md, unzipdir: str):
         """The instance, ready for setupExperiment: instantiated the first time, reset after."""

@@ -19,6 +19,7 @@ from fmu_pendulum.geometry import make_mesh
 from fmu_pendulum.reduced import ReducedPendulum
 from fmu_pendulum.rigid import RigidPendulum, RigidProperties
 
+from .flex_scenes import BODIES, square_wave
 from .tutorial_scheme import TutorialPendulum
 
 # FEM settings of the suite: the FMU's default internal step; suzuki4 is the composition the
@@ -53,7 +54,9 @@ def _sine(t):
     return 0.3 * math.sin(2 * math.pi * t)
 
 
-TORQUES = {"zero": lambda t: 0.0, "one": lambda t: 1.0, "steps10": _steps_torque, "sine": _sine}
+TORQUES = {"zero": lambda t: 0.0, "one": lambda t: 1.0, "steps10": _steps_torque, "sine": _sine,
+           "square2": square_wave}
+FLEX_ENERGY_TOL = 1e-5   # issue 10: energy balance of the flexible scenes, of m g ℓ
 
 
 def cases(quick: bool, tutorial: bool = True, reduced: bool = False):
@@ -141,6 +144,7 @@ def cases(quick: bool, tutorial: bool = True, reduced: bool = False):
                  torque="steps10", H=0.1, dt_max=0.01, t_end=2.0 * q ** 0.5, e_scale="kin_max",
                  theta_rigid_tol=1e-3, note="tutorial scheme, maxh 0.06, internal dt 0.01"),
         ]
+    out += flex_cases(fem, q)
     if reduced:
         for c in list(out):
             if c["model"] == SCHEME:
@@ -154,11 +158,13 @@ def _model(c, p):
         return TutorialPendulum(p, c["theta0"], c["omega0"])
     if c["model"] == "reduced":
         return ReducedPendulum(p, theta0=c["theta0"], omega0=c["omega0"])
-    return FullPendulum(p, c["theta0"], c["omega0"], SolverOptions(scheme=c["model"]))
+    scheme = "auto" if c["model"] == "auto_scheme" else c["model"]
+    return FullPendulum(p, c["theta0"], c["omega0"], SolverOptions(scheme=scheme))
 
 
 def run_case(c: dict) -> dict:
-    p = PendulumParams(maxh=c["maxh"], order=c["order"], gravity=c["gravity"])
+    p = PendulumParams(maxh=c["maxh"], order=c["order"], gravity=c["gravity"],
+                       **c.get("params", {}))
     t0 = time.perf_counter()
     m = _model(c, p)
     setup = time.perf_counter() - t0
@@ -243,8 +249,11 @@ def verdict(c, r):
         why.append(f"{r['newton_failures']} Newton failure(s), first at t={r['first_failure_t']}")
     if not r.get("completed", False):
         why.append(f"stopped at t={r['t_sim']:.3g} s")
-    if not r["energy_drift_rel"] <= ENERGY_TOL:
-        why.append(f"energy drift {r['energy_drift_rel']:.2e} > {ENERGY_TOL:g}")
+    tol = c.get("energy_tol", ENERGY_TOL)
+    if not r["energy_drift_rel"] <= tol:
+        why.append(f"energy drift {r['energy_drift_rel']:.2e} > {tol:g}")
+    if c.get("no_rejections") and r.get("rejections", 0):
+        why.append(f"{r['rejections']} rejected step(s)")
     if r["L_drift_rel"] is not None and not r["L_drift_rel"] <= MOMENTUM_TOL:
         why.append(f"L drift {r['L_drift_rel']:.2e} > {MOMENTUM_TOL:g}")
     if c.get("theta_max") is not None and not r["max_abs_theta"] <= c["theta_max"]:
@@ -252,3 +261,21 @@ def verdict(c, r):
     if c.get("theta_rigid_tol") is not None and not r["max_theta_err_rigid"] <= c["theta_rigid_tol"]:
         why.append(f"|θ−θ_rigid| {r['max_theta_err_rigid']:.2e} > {c['theta_rigid_tol']:g}")
     return (not why), "; ".join(why)
+
+
+def flex_cases(fem: dict, q: float) -> list[dict]:
+    """The flexible bodies of issue 10 (pendulum_lab.flex_scenes), released from π/2 and driven
+    by the ±2 N m square wave from rest, at H = 0.01 and the FMU's dt_max, on the body's default
+    mesh; bound: energy balance ≤ FLEX_ENERGY_TOL of m g ℓ, no failed or rejected step."""
+    out = []
+    for name, (over, t_end) in BODIES.items():
+        if name == "steel":
+            continue
+        base = dict(fem, model="auto_scheme", maxh=0.03, params=over, gravity=True, omega0=0.0,
+                    H=0.01, dt_max=DT_MAX, t_end=t_end * max(q, 0.25), e_scale="mgl",
+                    theta_rigid_tol=None, energy_tol=FLEX_ENERGY_TOL, no_rejections=True)
+        out.append(dict(base, case=f"flex_{name}", theta0=math.pi / 2, torque="zero",
+                        note=f"{name} ({over}) released from horizontal"))
+        out.append(dict(base, case=f"flex_{name}_torque", theta0=0.0, torque="square2",
+                        note=f"{name} ({over}) under ±2 N m at 1 Hz from rest"))
+    return out
