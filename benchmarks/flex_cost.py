@@ -45,8 +45,8 @@ def worker(c: dict) -> dict:
     from pendulum_lab.tutorial_scheme import TutorialPendulum
     over, theta0, torque, t_end = SCENES[c["scene"]]
     p = PendulumParams(**over)
-    if c["kind"] == "reference":
-        p = p.with_(maxh=p.maxh / 2)
+    if c["kind"] == "reference":  # the twice-finer mesh is beyond the FMU's default size cap
+        p = p.with_(maxh=p.maxh / 2, max_dofs=200_000)
     t0 = time.perf_counter()
     if c["kind"] == "tutorial":
         m = TutorialPendulum(p, theta0)
