@@ -145,6 +145,14 @@ class FMUPlant:
     def _callbacks(self):
         return fmi_callbacks(self.log)
 
+    def _setup_and_initialize(self, t0: float):
+        """setupExperiment, the parameters in initialization mode, exitInitializationMode."""
+        self._fmu.setupExperiment(startTime=float(t0))
+        self._fmu.enterInitializationMode()
+        for name, value in self.parameters.items():
+            self._set(name, value)
+        self._fmu.exitInitializationMode()
+
     def initialize(self, t0: float = 0.0):
         if self._initialized:
             return
@@ -158,11 +166,7 @@ class FMUPlant:
                               instanceName=self.instance_name)
         try:
             self._fmu.instantiate(callbacks=self._cb, loggingOn=self.logging_on)
-            self._fmu.setupExperiment(startTime=float(t0))
-            self._fmu.enterInitializationMode()
-            for name, value in self.parameters.items():
-                self._set(name, value)
-            self._fmu.exitInitializationMode()
+            self._setup_and_initialize(t0)
         except Exception as exc:
             self.close()
             raise PlantStepError(f"FMU initialization failed: {exc}{self._log_tail()}") from exc

@@ -125,11 +125,7 @@ class PooledFMUPlant(FMUPlant):
             return
         self._fmu = self.slot.acquire(self.md, self._unzipdir)
         try:
-            self._fmu.setupExperiment(startTime=float(t0))
-            self._fmu.enterInitializationMode()
-            for name, value in self.parameters.items():
-                self._set(name, value)
-            self._fmu.exitInitializationMode()
+            self._setup_and_initialize(t0)
         except Exception as exc:
             self.slot.discard()
             self._fmu = None
