@@ -201,6 +201,11 @@ NOTES = [
     "traction x/r_rod·n is largest at those corners, and on the soft body the moment it applies "
     "in the deformed configuration depends on their resolution. Not yet the default: the study "
     "was not re-run with it.",
+    "Horizons shortened for run time: soft_torque 0.6 s (the first torque reversal is at "
+    "0.5 s), very_soft 1 s instead of 2 s. Missing: slender_2mm_torque's twice-finer run (the "
+    "coarse 0.6 s run took 1031 s with 576 rejected steps and 2831 full-Newton fallbacks, the "
+    "fine one would have taken most of an hour) and very_soft_torque (its coarse 1 s run was "
+    "stopped unfinished after ~18 min of wall time outside the pauses). Both depend on the Newton fix (issue 10, lead).",
     "Wall times are not comparable between rows: steel, steel_torque and slender ran with "
     "OpenBLAS threads at their default (its threaded dot products above 10,000 entries were "
     "up to 3000x slower on this loaded machine), the rest with OPENBLAS_NUM_THREADS=1; "
