@@ -47,6 +47,19 @@ from .sweep_run import COMPLETED, CRASHED, FMUShipment, IgnoreSigint, code_diges
 # imported by each LocalCluster worker at start-up (in parallel), not in its first run
 PRELOAD = ("controllers.experiment", "controllers.sweep_run")
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# Dask's Nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which also switches off glibc's
+# adaptive mmap threshold: every array above 128 KiB is then mmap'ed and unmapped again, and a
+# reduced-fidelity run costs 12 % more CPU than in a plain process (0.487 s vs 0.437 s measured,
+# reproduced by setting the variable on a serial run). Workers started here run with glibc's
+# defaults, like the serial baseline.
+NANNY_MALLOC_TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+# Background work of each worker that only feeds the dashboard (off) or guards memory limits a
+# 5 s experiment does not approach: the statistical profiler samples the running thread every
+# 10 ms, the event-loop tick fires every 20 ms and the memory monitor every 100 ms, each taking
+# the GIL from the running experiment.
+QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.tick.interval": "500ms",
+                 "distributed.worker.memory.monitor-interval": "1s"}
 
 
 @dataclass
@@ -78,15 +91,19 @@ def local_cluster(n_workers: int):
     not run Dask's statistical profiler (it samples the running thread every 10 ms and only
     feeds the dashboard, which is off). Workers are spawned processes: they inherit this
     process's environment (PYTHONPATH included, also passed explicitly) and its sys.path."""
+    import dask
     from distributed import LocalCluster
 
     env = dict(WORKER_ENV)
     if os.environ.get("PYTHONPATH"):
         env["PYTHONPATH"] = os.environ["PYTHONPATH"]
-    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                        dashboard_address=None, env=env, silence_logs=40,
-                        preload=list(PRELOAD),
-                        config={"distributed.worker.profile.enabled": False})
+    # spawned workers inherit this process's environment, where an earlier default Nanny in
+    # this process has put the variable (Nanny.start does os.environ.update)
+    os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    with dask.config.set({NANNY_MALLOC_TRIM: None, **QUIET_WORKERS}):  # read by each Nanny
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                            dashboard_address=None, env=env, silence_logs=40,
+                            preload=list(PRELOAD), config=QUIET_WORKERS)
 
 
 def _serial(todo, fmu_path, store, progress, outcome):
@@ -231,6 +248,11 @@ def _check_workers(client, log):
     if max(threads, default=1) > 1:
         log(f"warning: workers with {threads} threads run that many FMU instances per process, "
             "which share the GIL; start workers with --nthreads 1")
+    trimmed = sorted({str(w.get("malloc_trim")) for w in envs.values() if w.get("malloc_trim")})
+    if trimmed:
+        log(f"warning: workers run with MALLOC_TRIM_THRESHOLD_={', '.join(trimmed)} (Dask's "
+            "Nanny default), which costs about 12 % CPU per run here; unset it in "
+            "distributed.nanny.pre-spawn-environ (see the README)")
     mine = code_digest()
     other = sorted({w["code"] for w in envs.values()} - {mine})
     if other:

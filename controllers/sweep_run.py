@@ -37,7 +37,7 @@ from .plants import FMI2_ERROR, FMUPlant, PlantStepError, fmi_callbacks
 
 COMPLETED, DISCARDED, CRASHED = "completed", "discarded", "crashed"
 METRICS = ("rise_time", "overshoot", "settling_time", "settling_time_tol", "steady_state_error",
-           "peak_torque", "dev_theta", "dev_Mz", "replay")
+           "peak_torque", "dev_theta", "dev_Mz", "replay", "tip_peak", "tip_residual")
 EXTRA = ("u_max", "mass", "inertia", "l_com", "theta_final", "theta_sha")
 # test hook (tests/test_sweep.py): a run whose values contain NAME=VALUE of
 # CONTROLLERS_SWEEP_EXIT_ON ends its process with os._exit while its FMU instance is live, the
@@ -189,6 +189,7 @@ def _closed_loops(cfg: dict, slot: _Slot) -> dict:
     import numpy as np
 
     from .experiment import Config, ControllerRun, evaluate
+    from .flexrun import RESIDUAL_WINDOW, tip_metrics
     from .master import COMPLETED as MASTER_COMPLETED, INTERRUPTED, run_closed_loop
     from .plants import RigidPlant
 
@@ -203,7 +204,8 @@ def _closed_loops(cfg: dict, slot: _Slot) -> dict:
         raise
     _test_exit_hook(cfg)
     setpoint = cfg["settings"]["setpoint"]
-    fem = run_closed_loop(plant, ctrl, setpoint, cfg["t_end"], cfg["dt"])
+    fem = run_closed_loop(plant, ctrl, setpoint, cfg["t_end"], cfg["dt"],
+                          record=("tip_deflection",))
     if fem.status == INTERRUPTED:
         raise KeyboardInterrupt
     if fem.status != MASTER_COMPLETED:
@@ -214,6 +216,9 @@ def _closed_loops(cfg: dict, slot: _Slot) -> dict:
     run = ControllerRun(cfg["controller"], fem, rigid, props, u_max, {})
     econf = Config(setpoint=setpoint, duration=cfg["t_end"], h=cfg["dt"])
     m = evaluate(run, econf, theta0, omega0)["fem"]
+    tip = tip_metrics(fem.data["time"], fem.data["tip_deflection"],
+                      min(RESIDUAL_WINDOW, cfg["t_end"] / 3))
+    m.update(tip_peak=tip["tip_peak"], tip_residual=tip["tip_residual"])
     theta = np.ascontiguousarray(fem.data["theta"])
     m.update(u_max=u_max, mass=props.mass, inertia=props.inertia, l_com=props.l_com,
              theta_final=float(theta[-1]),
@@ -323,4 +328,5 @@ def worker_environment() -> dict:
     return {"controllers": str(Path(controllers.__file__).resolve().parent),
             "code": code_digest(), "pid": os.getpid(),
             "threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                                       "MKL_NUM_THREADS")}}
+                                                       "MKL_NUM_THREADS")},
+            "malloc_trim": os.environ.get("MALLOC_TRIM_THRESHOLD_")}

@@ -101,6 +101,9 @@ def test_grid_gives_one_row_per_configuration_with_its_values(cluster, tmp_path,
     assert math.isclose(float(base["pid"]["rise_time"]), 0.81, abs_tol=1e-9)
     assert math.isclose(float(base["lqr"]["rise_time"]), 0.33, abs_tol=1e-9)
     assert float(base["pid"]["dev_theta"]) < 1e-5  # reduced FEM vs rigid loop
+    for r in got:  # the FMU's tip deflection reached the rows
+        assert 0.0 < float(r["tip_residual"]) <= float(r["tip_peak"]) < 1e-4, r
+    assert "MALLOC_TRIM_THRESHOLD_=65536" in stdout  # this plain LocalCluster's Nanny default
     assert (out / "sweep.png").stat().st_size > 10_000
 
     # half of it serially, one process and one reused instance: the same keys, the same bits
@@ -272,3 +275,18 @@ def test_out_holding_another_sweep_is_refused(tmp_path, capsys):
     (tmp_path / "runs.csv").write_text("key,controller,other\n")
     assert main(["--fmu", built_fmu(), "--serial", "--out", str(tmp_path)]) == 2
     assert "use another --out" in capsys.readouterr().err
+
+
+def test_local_cluster_workers_run_with_glibc_malloc_defaults():
+    """The command's own LocalCluster unsets the Nanny's MALLOC_TRIM_THRESHOLD_ (12 % CPU per
+    run, see controllers/sweep.py) and keeps one BLAS thread per worker."""
+    pytest.importorskip("distributed")
+    from distributed import Client
+
+    from controllers.sweep import local_cluster
+    from controllers.sweep_run import worker_environment
+
+    with local_cluster(1) as c, Client(c) as client:
+        env = next(iter(client.run(worker_environment).values()))
+    assert env["malloc_trim"] is None
+    assert env["threads"]["OPENBLAS_NUM_THREADS"] == "1"
