@@ -18,8 +18,10 @@ Nonlinear solve: quasi-Newton with the co-rotated tangent (2/dt²) M + ½ K_T(ū
 (K_T with the stress stiffening of the deformation ū it was built at; ū = 0, the small-strain
 K₀, until the body deforms enough to matter), rotated to the current angle as Q_mid A Q_n+1ᵀ.
 Each iteration is one vectorized residual (elastic.py), one back-substitution and two vector
-rotations; the predictor carries the last stage's co-rotated deformation rate on. A slow
-contraction refreshes the tangent at the iterate, a still slow one switches to full Newton. A
+rotations, accelerated by Anderson mixing of the last updates (`AndersonHistory`); the
+predictor carries the last stage's co-rotated deformation rate on. An iteration not converged
+after `refresh_after` iterations refreshes the tangent at the iterate, after `full_after` it
+switches to full Newton. A
 step whose Newton iteration fails is retried as two half steps, recursively; when that also
 fails, `NewtonFailure` is raised with the state unchanged.
 """
@@ -74,10 +76,11 @@ class SolverOptions:
     scheme: str = "auto"        # one of SCHEMES
     tol_u: float | None = None  # Newton stops when max |Δu| < tol_u [m]; None: TOL_REL times
                                 # the body's static deflection (beam.py), at least TOL_FLOOR
-    max_iter: int = 25          # iterations per attempt
-    refresh_rate: float = 0.8   # contraction above this refreshes the tangent: a refresh
-                                # costs ~30 iterations, so only a stalling iteration pays it
-    slow_rate: float = 0.3      # contraction above this with a fresh tangent: full Newton
+    max_iter: int = 30          # iterations per attempt
+    anderson: int = 5           # Anderson acceleration memory (0: plain quasi-Newton)
+    refresh_after: int = 12     # not converged after this many iterations: refresh the tangent
+                                # at the iterate (assembly + factorization ≈ 10 iterations)
+    full_after: int = 20        # still not converged: full Newton with the exact tangent
     max_halvings: int = 6       # a failing step is split into at most 2**max_halvings sub-steps
     dtheta_max: float = DTHETA_MAX  # largest rotation per internal step of advance() [rad]
     compile: bool = True        # compile the coefficient-function trees (Compile())
@@ -102,6 +105,40 @@ class FEMState:
             return None if a is None else a.copy()
         return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last,
                         self.work, self.geo_rot, c(self.u_tan), c(self.du_bar))
+
+
+class AndersonHistory:
+    """Anderson acceleration (type II, Walker & Ni 2011) of the quasi-Newton fixed-point map
+    g(u) = u − A⁻¹ r(u): after each update u_k → g(u_k) the iterate is replaced by the
+    combination of the last `memory` + 1 updates whose residual f = g(u) − u is least in the
+    2-norm. For a linear problem this is GMRES preconditioned by the factorized tangent A, so
+    the few directions where the reference tangent is wrong on a deforming body (the bending
+    rod, the hinge) are eliminated in a few iterations instead of contracting at the chord
+    method's rate (0.3–0.6 measured on the soft body under torque)."""
+
+    def __init__(self, memory: int):
+        self.memory = memory
+        self.clear()
+
+    def clear(self):
+        self.u, self.f = [], []
+
+    def accelerate(self, u_k: np.ndarray, g_k: np.ndarray):
+        """g_k = g(u_k) is in place; overwrite it with the accelerated iterate."""
+        if self.memory <= 0:
+            return
+        f_k = g_k - u_k
+        self.u.append(u_k)
+        self.f.append(f_k)
+        if len(self.u) > self.memory + 1:
+            self.u.pop(0)
+            self.f.pop(0)
+        if len(self.u) < 2:
+            return
+        dF = np.diff(np.array(self.f), axis=0).T   # (n, m)
+        dU = np.diff(np.array(self.u), axis=0).T
+        gamma = np.linalg.lstsq(dF, f_k, rcond=1e-12)[0]
+        g_k[:] = u_k + f_k - (dU + dF) @ gamma
 
 
 class FullPendulum(SteppedModel, FieldOutputs):
@@ -326,7 +363,8 @@ class FullPendulum(SteppedModel, FieldOutputs):
         f_const = self._constant_loads(Mz)
         Mv = self._M @ (self._u_old[:nV] + dt * st.v[:nV])  # inertia: c M (u − u_n − dt v_n)
         torque_on = self.p.follower and Mz != 0.0
-        full, fresh, last = False, False, math.inf
+        full, last = False, math.inf
+        history = AndersonHistory(opt.anderson)
         for it in range(1, opt.max_iter + 1):
             geo_rot, xMx = self._residual(c, Mv, f_const, torque_on)
             if full:
@@ -336,19 +374,22 @@ class FullPendulum(SteppedModel, FieldOutputs):
             if not np.all(np.isfinite(dun)):
                 raise NewtonFailure("non-finite Newton update")
             err = float(np.max(np.abs(dun[:nV])))
+            before = None if full else self._u.copy()
             self._apply_update(self._u, dun, sigma)
             self.stats["newton_iterations"] += 1
-            verdict = self._convergence(it, err, last, full, fresh)
+            verdict = self._convergence(it, err, last, full)
             if verdict == "converged":
                 return geo_rot
             if verdict == "refresh":  # the deformation has moved away from the tangent's
-                fresh = True
                 self._u_tan = rotate_by(self._X + self._u[:nV], -self._proxy_angle(self._u)) \
                     - self._X
                 self.stats["tangent_refreshes"] += 1
-            elif verdict == "slow":
+                history.clear()
+            elif verdict == "full":
                 full = True
                 self.stats["full_newton_steps"] += 1
+            elif before is not None:
+                history.accelerate(before, self._u)
             last = err
         raise NewtonFailure(f"Newton did not converge in {opt.max_iter} iterations "
                             f"(|du| = {err:.3e} m)")
@@ -395,26 +436,27 @@ class FullPendulum(SteppedModel, FieldOutputs):
                                        * (inertia + st.geo_rot))
         return dun, sigma
 
-    def _convergence(self, it: int, err: float, last: float, full: bool, fresh: bool) -> str:
+    def _convergence(self, it: int, err: float, last: float, full: bool) -> str:
         """The verdict after an update of max-norm err [m]: "converged", "refresh" (rebuild
-        the tangent at the iterate), "slow" (a fresh tangent is still slow: full Newton) or
-        "continue"; raises NewtonFailure when full Newton diverges."""
-        tol = self.tol_u
+        the tangent at the iterate), "full" (switch to full Newton) or "continue"; raises
+        NewtonFailure when full Newton diverges."""
+        tol, opt = self.tol_u, self.opt
         # stop when the update, or the error left after it (err · contraction rate), is below
-        # the tolerance; the latter saves the last, confirming iteration
-        if err < tol or (it >= 2 and err * err < 0.1 * tol * last):
+        # the tolerance; the latter saves the last, confirming iteration. The rate is that of
+        # the plain quasi-Newton (err/last) only up to the second iteration: later iterates
+        # are Anderson combinations, and their ratio is no contraction rate.
+        rate_known = it == 2 or (it > 2 and (full or opt.anderson <= 0))
+        if err < tol or (rate_known and err * err < 0.1 * tol * last):
             return "converged"
-        # Judge the rate from the third iteration on: the second one typically takes back the
-        # rotation that the first picked up from the follower traction's stiffness (absent from
-        # the reference tangent) acting on the elastic error at the hinge. Near the tolerance
-        # the rate is that of round-off-sized components; the quasi-Newton finishes there.
-        if not full and it >= 3 and err > 100 * tol:
-            if not fresh and err > self.opt.refresh_rate * last:
-                return "refresh"
-            if fresh and err > self.opt.slow_rate * last:
-                return "slow"
-        if full and it >= 3 and err > last:
-            raise NewtonFailure(f"Newton diverges (|du| {err:.3e} after {it} iterations)")
+        if full:
+            if it >= opt.full_after + 2 and err > last:
+                raise NewtonFailure(f"Newton diverges (|du| {err:.3e} after {it} iterations)")
+            return "continue"
+        # Anderson-accelerated updates are not monotone, so the tangent is judged by the count
+        if it == opt.full_after:
+            return "full"
+        if it == opt.refresh_after:
+            return "refresh"
         return "continue"
 
     def _finish_step(self, st: FEMState, Mz: float, dt: float, geo_rot: float):
