@@ -37,47 +37,77 @@ from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worke
 from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
 
 REF_DT = 0.0025
+THETA_TOL = 1e-4  # auto's default theta_tol [rad]
+# the other fidelities at their defaults (fidelity.make_model), for the brute-force choice of the
+# cheapest one that meets THETA_TOL against the reference; "default" is the full model
+FIDELITIES = ("rigid", "reduced", "auto")
+REPEATS = 5
 
 
-def worker(c: dict) -> dict:
-    """One run of scene c["scene"] with c["kind"] in ("default", "reference", "tutorial")."""
-    from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
+def _build(kind: str, p, theta0: float):
+    from fmu_pendulum import FullPendulum, SolverOptions
     from pendulum_lab.tutorial_scheme import TutorialPendulum
-    over, theta0, torque, t_end = SCENES[c["scene"]]
-    p = PendulumParams(**over)
-    if c["kind"] == "reference":  # the twice-finer mesh is beyond the FMU's default size cap
-        p = p.with_(maxh=p.maxh / 2, max_dofs=200_000)
-    t0 = time.perf_counter()
-    if c["kind"] == "tutorial":
-        m = TutorialPendulum(p, theta0)
-    else:
-        opt = SolverOptions(scheme="yoshida4" if c["kind"] == "reference" else "auto")
-        m = FullPendulum(p, theta0, options=opt)
-    setup = time.perf_counter() - t0
-    dt_max = REF_DT if c["kind"] == "reference" else 0.04
+    if kind == "tutorial":
+        return TutorialPendulum(p, theta0)
+    if kind in FIDELITIES:
+        from fmu_pendulum.fidelity import make_model
+        return make_model(kind, p, theta0)
+    return FullPendulum(p, theta0, options=SolverOptions(
+        scheme="yoshida4" if kind == "reference" else "auto"))
+
+
+def _run(m, kind: str, torque, t_end: float):
+    """θ and tip deflection at every communication point, wall and CPU time of the loop [s]."""
+    dt_max = REF_DT if kind == "reference" else 0.04
     law = hold_law(m.rigid) if torque == "hold" else (lambda th, om, t: torque(t))
     n = int(round(t_end / H))
-    th, tip = [m.theta], [0.0 if c["kind"] == "tutorial" else m.tip_deflection()]
+    th, tip = [m.theta], [0.0 if kind == "tutorial" else m.tip_deflection()]
     wall, cpu = time.perf_counter(), time.process_time()
     for k in range(n):
         Mz = law(m.theta, m.omega, k * H)
-        if c["kind"] == "tutorial":
+        if kind == "tutorial":
             for _ in range(max(1, math.ceil(H / 0.01 - 1e-9))):
                 m.step(Mz, H)
         else:
             m.advance(Mz, H, dt_max)
         th.append(m.theta)
-        tip.append(0.0 if c["kind"] == "tutorial" else m.tip_deflection())
-    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    st = dict(m.stats)
+        tip.append(0.0 if kind == "tutorial" else m.tip_deflection())
+    return th, tip, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def worker(c: dict) -> dict:
+    """One run of scene c["scene"] with c["kind"] in ("default", "reference", "tutorial")."""
+    from fmu_pendulum import PendulumParams
+    over, theta0, torque, t_end = SCENES[c["scene"]]
+    p = PendulumParams(**over)
+    if c["kind"] == "reference":  # the twice-finer mesh is beyond the FMU's default size cap
+        p = p.with_(maxh=p.maxh / 2, max_dofs=200_000)
+    t0 = time.perf_counter()
+    m = _build(c["kind"], p, theta0)
+    setup = time.perf_counter() - t0
+    th, tip, wall, cpu = _run(m, c["kind"], torque, t_end)
+    if c["kind"] in FIDELITIES:  # runs of 10-20 ms: the best of repeated runs from the start
+        total = wall
+        for _ in range(REPEATS - 1):
+            if total > 2.0:
+                break
+            again = _run(_build(c["kind"], p, theta0), c["kind"], torque, t_end)
+            if again[0] != th:
+                raise RuntimeError(f"{c['scene']} {c['kind']}: a repeated run differs")
+            total += again[2]
+            wall, cpu = min(wall, again[2]), min(cpu, again[3])
+    st = dict(m.stats) if c["kind"] not in FIDELITIES else {}
     stages = st.get("steps", 0) * (3 if c["kind"] != "tutorial" else 1)
+    extra = {}
+    if c["kind"] == "auto":
+        extra = {"events": [list(e) for e in m.events], "active_end": m.active}
     return {"theta": th, "tip": tip, "setup_s": setup, "wall_per_sim_s": wall / t_end,
             "cpu_per_sim_s": cpu / t_end, "ndof": int(getattr(m, "ndof", 0)), "stats": st,
             "newton_per_stage": st.get("newton_iterations", 0) / max(1, stages),
             "refreshes_per_sim_s": st.get("tangent_refreshes", 0) / t_end,
             "full_newton_per_sim_s": st.get("full_newton_steps", 0) / t_end,
             "rejections": st.get("rejections", 0), "peak_rss_mb": peak_rss_mb(),
-            "source_hash": source_hash()}
+            "source_hash": source_hash(), **extra}
 
 
 def configurations(quick: bool, only: str | None, references: str | None = None):
@@ -87,6 +117,8 @@ def configurations(quick: bool, only: str | None, references: str | None = None)
     if only:
         names = [n for n in names if n in only.split(",")] or names[:0]
     cfgs = [dict(scene=n, kind="default") for n in names]
+    if not quick:
+        cfgs += [dict(scene=n, kind=k) for n in names for k in FIDELITIES]
     ref_names = names if references is None else [n for n in names if n in references.split(",")]
     if not quick:
         cfgs += [dict(scene=n, kind="reference") for n in ref_names]
@@ -121,7 +153,40 @@ def analyse(results):
     return rows
 
 
-def report(rows, info, total, quick):
+def choice(results, failed):
+    """Per scene with a reference: θ error and cost of full (default), reduced, rigid and auto;
+    the cheapest fidelity within THETA_TOL, and auto's cost over it."""
+    rows = []
+    scenes = sorted({s for s, k in results if k == "reference"}, key=list(SCENES).index)
+    why = {(f["scene"], f["kind"]): f["failure"] for f in failed}
+    for scene in scenes:
+        ref = np.array(results[(scene, "reference")]["theta"])
+        row, ok = {"scene": scene}, {}
+        for kind, label in (("default", "full"),) + tuple((k, k) for k in FIDELITIES):
+            r = results.get((scene, kind))
+            if r is None:
+                row[f"{label}_err"] = why.get((scene, kind), "missing")[:60]
+                continue
+            err = float(np.max(np.abs(np.array(r["theta"]) - ref)))
+            row[f"{label}_err"], row[f"{label}_s_per_s"] = err, r["wall_per_sim_s"]
+            if label != "auto" and err <= THETA_TOL:
+                ok[label] = r["wall_per_sim_s"]
+        auto = results.get((scene, "auto"))
+        if auto is not None:
+            row["auto_events"] = "; ".join(f"{e[0]:.2f} s {e[1]}→{e[2]}" for e in auto["events"])
+            row["auto_active_end"] = auto["active_end"]
+        if ok:
+            best = min(ok, key=ok.get)
+            row["cheapest_within_tol"] = best
+            if auto is not None:
+                row["auto_over_cheapest"] = auto["wall_per_sim_s"] / ok[best]
+        else:
+            row["cheapest_within_tol"] = "none"
+        rows.append(row)
+    return rows
+
+
+def report(rows, info, total, quick, choice_rows=()):
     header = dict(info, benchmark="python benchmarks/flex_cost.py" + (" --quick" if quick else ""),
                   settings=f"H {H} s; default: scheme auto, dt_max 0.04, the body's default mesh; "
                            f"reference: maxh/2, yoshida4, dt_max {REF_DT}",
@@ -134,6 +199,15 @@ def report(rows, info, total, quick):
     md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
         md.append("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |")
+    if choice_rows:
+        cc = ["scene", "full_err", "full_s_per_s", "reduced_err", "reduced_s_per_s", "rigid_err",
+              "rigid_s_per_s", "auto_err", "auto_s_per_s", "cheapest_within_tol",
+              "auto_over_cheapest", "auto_events", "auto_active_end"]
+        md += ["", f"Fidelity choice (θ error against the reference, tolerance {THETA_TOL} rad; "
+               "cost in wall s per simulated s):", "",
+               "| " + " | ".join(cc) + " |", "|" + "---|" * len(cc)]
+        md += ["| " + " | ".join(_fmt(r.get(c, "")) for c in cc) + " |" for r in choice_rows]
+        write_csv(RESULTS / "flex_choice.csv", choice_rows, header)
     text = "\n".join(f"<!-- {k}: {v} -->" for k, v in header.items()) + "\n\n" + "\n".join(md)
     (RESULTS / f"flex_cost{'_quick' if quick else ''}.md").write_text(text + "\n")
     print("\n".join(md))
@@ -166,11 +240,12 @@ def main(argv=None):
         results[(c["scene"], c["kind"])] = r
         print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
               f"{r['newton_per_stage']:.2f} it/stage, dofs {r['ndof']}", flush=True)
-    rows = analyse(results)
+    rows = analyse({k: v for k, v in results.items() if k[1] not in FIDELITIES})
     for r in rows:
         r["source_hash"] = results[(r["scene"], "default")]["source_hash"]
     rows += [dict(f, wall_per_sim_s=math.nan) for f in failed if f["kind"] == "default"]
-    report(rows, info, round(time.perf_counter() - t_start, 1), a.quick)
+    report(rows, info, round(time.perf_counter() - t_start, 1), a.quick,
+           choice(results, failed))
 
 
 if __name__ == "__main__":

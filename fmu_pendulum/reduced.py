@@ -147,6 +147,7 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
         self._Om2 = self.modes.omega2.copy()
         self._Om = np.sqrt(self._Om2)
         MPhi = M @ Phi
+        self._tip_q = ops.T_head[0] @ Phi          # tip deflection per modal coordinate [m]
         self._I0 = float(X @ (M @ X))
         self._a = Phi.T @ (M @ X)
         G = -(Phi.T @ perp(MPhi))                  # ΦᵀJᵀMΦ, Jᵀ = −J
@@ -314,6 +315,10 @@ class ReducedPendulum(SteppedModel, FieldOutputs):
     def elastic_displacement(self) -> np.ndarray:
         """Body-frame elastic displacement Φq as a coefficient vector (n,) [m]."""
         return self.modes.Phi @ self._y[: self.m]
+
+    def tip_deflection(self) -> float:
+        """As FieldOutputs.tip_deflection (the body-frame field is Φq), without the field."""
+        return float(self._tip_q @ self._y[: self.m])
 
     def displacement_vector(self) -> np.ndarray:
         """Global displacement R(θ)(X + Φq) − X as coefficients on the vector space (n,) [m]."""
