@@ -68,6 +68,13 @@ AUTO_YOSHIDA_UP_TO = 0.015
 # in the stress suite (benchmarks/results/stability.md)
 TOL_REL = 5e-7
 TOL_FLOOR = 1e-10
+# ... and the energy error the iterate leaves, estimated as the update's squared tangent norm
+# |rᵀA⁻¹r| [J], must be below TOL_ENERGY × m g₀ ℓ (g₀ = 9.81 m/s², so the scale exists without
+# gravity too): the displacement rule alone lets the slender steel rods' balance reach 2e-5 of
+# m g ℓ (stiff material, large beam deflection), the energy rule keeps it ≤ 1e-5 at +10–30 %
+# iterations there and none on the steel default (benchmarks/results/stability_subset.md)
+TOL_ENERGY = 1e-10
+G_SCALE = 9.81
 SCHEMES = ("em2", "yoshida4", "suzuki4", "auto")
 
 
@@ -163,6 +170,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         self.mesh = mesh if mesh is not None else make_mesh(self.p)
         self.material = NeoHookean(self.p)
         self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
+        self.tol_energy = TOL_ENERGY * self.rigid.mass * G_SCALE * self.rigid.l_com
         self.ops = assemble(self.mesh, self.p)
         self.stats = {"steps": 0, "newton_iterations": 0, "rejections": 0,
                       "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0}
@@ -369,15 +377,16 @@ class FullPendulum(SteppedModel, FieldOutputs):
             geo_rot, xMx = self._residual(c, Mv, f_const, torque_on)
             if full:
                 dun, sigma = self._full_newton_update(c), 1.0
+                energy = abs(float(self._tmp.FV().NumPy() @ dun))
             else:
-                dun, sigma = self._quasi_newton_update(st, dt, c * xMx)
+                dun, sigma, energy = self._quasi_newton_update(st, dt, c * xMx)
             if not np.all(np.isfinite(dun)):
                 raise NewtonFailure("non-finite Newton update")
             err = float(np.max(np.abs(dun[:nV])))
             before = None if full else self._u.copy()
             self._apply_update(self._u, dun, sigma)
             self.stats["newton_iterations"] += 1
-            verdict = self._convergence(it, err, last, full)
+            verdict = self._convergence(it, err, last, full, energy)
             if verdict == "converged":
                 return geo_rot
             if verdict == "refresh":  # the deformation has moved away from the tangent's
@@ -431,22 +440,26 @@ class FullPendulum(SteppedModel, FieldOutputs):
         rn = self._tmp.FV().NumPy()
         rn[:] = rotate_with_pair(rn, self.nV, -th_mid, -th_new)
         self._tmp2.data = inv * self._tmp
-        dun = rotate_with_pair(self._tmp2.FV().NumPy(), self.nV, th_new, th_mid)
+        y = self._tmp2.FV().NumPy()
+        energy = abs(float(rn @ y))  # rᵀA⁻¹r in the co-rotated frame [J]
+        dun = rotate_with_pair(y, self.nV, th_new, th_mid)
         sigma = (inertia + geo_tan) / (math.cos(0.5 * (th_new - st.theta))
                                        * (inertia + st.geo_rot))
-        return dun, sigma
+        return dun, sigma, energy
 
-    def _convergence(self, it: int, err: float, last: float, full: bool) -> str:
-        """The verdict after an update of max-norm err [m]: "converged", "refresh" (rebuild
-        the tangent at the iterate), "full" (switch to full Newton) or "continue"; raises
-        NewtonFailure when full Newton diverges."""
+    def _convergence(self, it: int, err: float, last: float, full: bool,
+                     energy: float = 0.0) -> str:
+        """The verdict after an update of max-norm err [m] and tangent energy norm² energy [J]:
+        "converged", "refresh" (rebuild the tangent at the iterate), "full" (switch to full
+        Newton) or "continue"; raises NewtonFailure when full Newton diverges."""
         tol, opt = self.tol_u, self.opt
         # stop when the update, or the error left after it (err · contraction rate), is below
         # the tolerance; the latter saves the last, confirming iteration. The rate is that of
         # the plain quasi-Newton (err/last) only up to the second iteration: later iterates
         # are Anderson combinations, and their ratio is no contraction rate.
         rate_known = it == 2 or (it > 2 and (full or opt.anderson <= 0))
-        if err < tol or (rate_known and err * err < 0.1 * tol * last):
+        if (err < tol or (rate_known and err * err < 0.1 * tol * last)) \
+                and energy <= self.tol_energy:
             return "converged"
         if full:
             if it >= opt.full_after + 2 and err > last:

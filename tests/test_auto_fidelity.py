@@ -64,8 +64,10 @@ def test_auto_follows_the_full_model(runs):
     _, traj, ref, _ = runs
     th = np.array([r[0] for r in traj])
     th_ref = np.array([r[0] for r in ref])
-    # measured 1.36e-5 rad over the 1.2 s, within the default theta_tol 1e-4 rad
-    assert np.max(np.abs(th - th_ref)) <= 3e-5
+    # measured 3.95e-5 rad over the 1.2 s, within the default theta_tol 1e-4 rad (1.36e-5
+    # before the full model's energy stopping rule: that full run was itself 3.7e-5 rad off a
+    # Newton converged to 1e-12 m, the present one is 6e-7 rad off it)
+    assert np.max(np.abs(th - th_ref)) <= 6e-5
 
 
 @pytest.mark.parametrize("k", [29, 100])
