@@ -4,6 +4,7 @@
     python benchmarks/flex_cost.py --quick    # steel, soft and slender_2mm, no references
     python benchmarks/flex_cost.py --only soft,soft_torque
     python benchmarks/flex_cost.py --references soft,slender_2mm   # references for a subset
+    python benchmarks/flex_cost.py --reuse-references   # the references of flex_references.json
 
 Scenes (pendulum_lab.flex_scenes): the steel default and the flexible bodies of issue 10, each
 released from θ0 = π/2 under gravity, a torque-driven variant (±2 N m square wave at 1 Hz from
@@ -24,6 +25,7 @@ Results: benchmarks/results/flex_cost.{csv,md} with machine and settings in the 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -37,6 +39,7 @@ from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worke
 from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
 
 REF_DT = 0.0025
+REF_CACHE = RESULTS / "flex_references.json"  # θ and tip of every converged reference
 THETA_TOL = 1e-4  # auto's default theta_tol [rad]
 # the other fidelities at their defaults (fidelity.make_model), for the brute-force choice of the
 # cheapest one that meets THETA_TOL against the reference; "default" is the full model
@@ -224,12 +227,21 @@ def main(argv=None):
     ap.add_argument("--only", help="comma-separated scene names")
     ap.add_argument("--references", help="comma-separated scenes that get the converged reference "
                     "(default: all)")
+    ap.add_argument("--reuse-references", action="store_true",
+                    help=f"take the references stored in {REF_CACHE.name} by an earlier run "
+                    "(the reference is the physics, not the code under test) instead of "
+                    "recomputing them")
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
     info, t_start, results = machine_info(), time.perf_counter(), {}
     failed = []
+    cache = json.loads(REF_CACHE.read_text()) if REF_CACHE.exists() else {}
     for i, c in enumerate(configurations(a.quick, a.only, a.references)):
+        if c["kind"] == "reference" and a.reuse_references and c["scene"] in cache:
+            results[(c["scene"], c["kind"])] = cache[c["scene"]]
+            print(f"[{i + 1}] {c['scene']} reference: stored ({REF_CACHE.name})", flush=True)
+            continue
         try:
             r = run_worker(Path(__file__), c)
         except RuntimeError as e:  # a step failure of the run: recorded, the benchmark goes on
@@ -238,6 +250,10 @@ def main(argv=None):
             print(f"[{i + 1}] {c['scene']} {c['kind']}: FAILED {failed[-1]['failure']}", flush=True)
             continue
         results[(c["scene"], c["kind"])] = r
+        if c["kind"] == "reference":
+            cache[c["scene"]] = {k: r[k] for k in ("theta", "tip", "wall_per_sim_s",
+                                                  "newton_per_stage", "ndof", "source_hash")}
+            REF_CACHE.write_text(json.dumps(cache))
         print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
               f"{r['newton_per_stage']:.2f} it/stage, dofs {r['ndof']}", flush=True)
     rows = analyse({k: v for k, v in results.items() if k[1] not in FIDELITIES})

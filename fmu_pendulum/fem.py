@@ -62,6 +62,12 @@ class NewtonFailure(StepFailure):
 # above. A communication step below dt_max forces a small internal step, where Suzuki's
 # accuracy is wasted.
 AUTO_YOSHIDA_UP_TO = 0.015
+# ... and only while the body turns by at most this much per internal step [rad]: Yoshida's
+# error constant is ~25× Suzuki's, and on a spinning body it dominates. Steel under ±2 N m (ω
+# up to 10.4 rad/s at dt 0.01) against the converged reference: Yoshida alone 1.9e-4 rad,
+# this rule at 0.08 / 0.07 / 0.06 rad: 1.8e-4 / 1.0e-4 / 5.5e-5, Suzuki alone 7.8e-6. The
+# steel swing from π/2 (ω up to 6.5 rad/s) goes from 3.3e-5 to 1.5e-6 at ~1.4× the cost.
+AUTO_YOSHIDA_TURN = 0.06
 # Newton tolerance: the displacement error left is a fixed fraction of the body's elastic
 # deflection scale (it sets the energy balance and the stress accuracy), never below the floor
 # (which holds for the steel default: 1e-10 m); TOL_REL from the flexible scenes' energy balance
@@ -328,7 +334,8 @@ class FullPendulum(SteppedModel, FieldOutputs):
     def _composition(self, dt: float):
         scheme = self.opt.scheme
         if scheme == "auto":
-            scheme = "yoshida4" if dt <= AUTO_YOSHIDA_UP_TO else "suzuki4"
+            slow = abs(dt) <= AUTO_YOSHIDA_UP_TO and abs(self.omega * dt) <= AUTO_YOSHIDA_TURN
+            scheme = "yoshida4" if slow else "suzuki4"
         return COMPOSITIONS[scheme]
 
     def _solve_step(self, Mz: float, dt: float):
