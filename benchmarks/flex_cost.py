@@ -100,7 +100,7 @@ def worker(c: dict) -> dict:
             total += again[2]
             wall, cpu = min(wall, again[2]), min(cpu, again[3])
     st = dict(m.stats) if c["kind"] not in FIDELITIES else {}
-    stages = st.get("steps", 0) * (3 if c["kind"] != "tutorial" else 1)
+    stages = st.get("stages", st.get("steps", 0))  # the composition's sub-steps (full model)
     extra = {}
     if c["kind"] == "auto":
         extra = {"events": [list(e) for e in m.events], "active_end": m.active}

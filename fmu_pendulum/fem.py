@@ -178,7 +178,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
         self.tol_energy = TOL_ENERGY * self.rigid.mass * G_SCALE * self.rigid.l_com
         self.ops = assemble(self.mesh, self.p)
-        self.stats = {"steps": 0, "newton_iterations": 0, "rejections": 0,
+        self.stats = {"steps": 0, "stages": 0, "newton_iterations": 0, "rejections": 0,
                       "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0}
         self._build_spaces()
         self._build_forms()
@@ -348,6 +348,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         self.elastic.begin_step(self._u_old[: self.nV])
         geo_rot = self._newton(st, Mz, dt)
         self._finish_step(st, Mz, dt, geo_rot)
+        self.stats["stages"] += 1
 
     def _predict(self, st: FEMState, Mz: float, dt: float):
         """Initial iterate: the last configuration rotated rigidly about the pivot by the rigid
