@@ -1,0 +1,85 @@
+"""The full model's nonlinear-solve settings: step compositions, Newton tolerances, options, and
+the Anderson acceleration of its quasi-Newton iteration (fem.py uses them, README "Newton")."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .stepping import DTHETA_MAX
+
+# "auto": the cheaper composition that keeps θ within 1e-4 rad on the benchmark scenes for the
+# step at hand (benchmarks/work_precision.py): Yoshida's 3 stages up to 0.015 s, Suzuki's 5
+# above. A communication step below dt_max forces a small internal step, where Suzuki's
+# accuracy is wasted.
+AUTO_YOSHIDA_UP_TO = 0.015
+# ... and only while the body turns by at most this much per internal step [rad]: Yoshida's
+# error constant is ~25× Suzuki's, and on a spinning body it dominates. Steel under ±2 N m (ω
+# up to 10.4 rad/s at dt 0.01) against the converged reference: Yoshida alone 1.9e-4 rad,
+# this rule at 0.08 / 0.07 / 0.06 rad: 1.8e-4 / 1.0e-4 / 5.5e-5, Suzuki alone 7.8e-6. The
+# steel swing from π/2 (ω up to 6.5 rad/s) goes from 3.3e-5 to 1.5e-6 at ~1.4× the cost.
+AUTO_YOSHIDA_TURN = 0.06
+# Newton tolerance: the displacement error left is a fixed fraction of the body's elastic
+# deflection scale (it sets the energy balance and the stress accuracy), never below the floor
+# (which holds for the steel default: 1e-10 m); TOL_REL from the flexible scenes' energy balance
+# in the stress suite (benchmarks/results/stability.md)
+TOL_REL = 5e-7
+TOL_FLOOR = 1e-10
+# ... and the energy error the iterate leaves, estimated as the update's squared tangent norm
+# |rᵀA⁻¹r| [J], must be below TOL_ENERGY × m g₀ ℓ (g₀ = 9.81 m/s², so the scale exists without
+# gravity too): the displacement rule alone lets the slender steel rods' balance reach 2e-5 of
+# m g ℓ (stiff material, large beam deflection), the energy rule keeps it ≤ 1e-5 at +10–30 %
+# iterations there and none on the steel default (benchmarks/results/stability_subset.md)
+TOL_ENERGY = 1e-10
+G_SCALE = 9.81
+SCHEMES = ("em2", "yoshida4", "suzuki4", "auto")
+
+
+@dataclass
+class SolverOptions:
+    scheme: str = "auto"        # one of SCHEMES
+    tol_u: float | None = None  # Newton stops when max |Δu| < tol_u [m]; None: TOL_REL times
+                                # the body's static deflection (beam.py), at least TOL_FLOOR
+    max_iter: int = 30          # iterations per attempt
+    anderson: int = 5           # Anderson acceleration memory (0: plain quasi-Newton)
+    refresh_after: int = 12     # not converged after this many iterations: refresh the tangent
+                                # at the iterate (assembly + factorization ≈ 10 iterations)
+    full_after: int = 20        # still not converged: full Newton with the exact tangent
+    max_halvings: int = 6       # a failing step is split into at most 2**max_halvings sub-steps
+    dtheta_max: float = DTHETA_MAX  # largest rotation per internal step of advance() [rad]
+    compile: bool = True        # compile the coefficient-function trees (Compile())
+    realcompile: bool = False   # compile them to machine code (needs ngscxx, costs seconds once)
+
+
+class AndersonHistory:
+    """Anderson acceleration (type II, Walker & Ni 2011) of the quasi-Newton fixed-point map
+    g(u) = u − A⁻¹ r(u): after each update u_k → g(u_k) the iterate is replaced by the
+    combination of the last `memory` + 1 updates whose residual f = g(u) − u is least in the
+    2-norm. For a linear problem this is GMRES preconditioned by the factorized tangent A, so
+    the few directions where the reference tangent is wrong on a deforming body (the bending
+    rod, the hinge) are eliminated in a few iterations instead of contracting at the chord
+    method's rate (0.3–0.6 measured on the soft body under torque)."""
+
+    def __init__(self, memory: int):
+        self.memory = memory
+        self.clear()
+
+    def clear(self):
+        self.u, self.f = [], []
+
+    def accelerate(self, u_k: np.ndarray, g_k: np.ndarray):
+        """g_k = g(u_k) is in place; overwrite it with the accelerated iterate."""
+        if self.memory <= 0:
+            return
+        f_k = g_k - u_k
+        self.u.append(u_k)
+        self.f.append(f_k)
+        if len(self.u) > self.memory + 1:
+            self.u.pop(0)
+            self.f.pop(0)
+        if len(self.u) < 2:
+            return
+        dF = np.diff(np.array(self.f), axis=0).T   # (n, m)
+        dU = np.diff(np.array(self.u), axis=0).T
+        gamma = np.linalg.lstsq(dF, f_k, rcond=1e-12)[0]
+        g_k[:] = u_k + f_k - (dU + dF) @ gamma
