@@ -48,7 +48,8 @@ def built_fmu() -> str:
     return build_fmu(dest)
 
 
-def run_driver(fmu: str, driver: str, *, timeout: float = 120, **kwargs) -> dict:
+def run_driver(fmu: str, driver: str, *, timeout: float = 120, env: dict | None = None,
+               **kwargs) -> dict:
     """Run tests/drivers/<module>.py's <function>(fmu, **kwargs) in a fresh process.
 
     `driver` is "module.function"; kwargs must be JSON-able, and so must the returned dict (NaN
@@ -56,12 +57,13 @@ def run_driver(fmu: str, driver: str, *, timeout: float = 120, **kwargs) -> dict
     folder (so neither the repository nor a stray file is importable by accident, and fmpy's
     extraction folder is removed with it) and without PYTHONPATH; its sys.path gets only the
     drivers' folder (as the script's folder). It leaves through os._exit after printing the result
-    (see _runner.py). Raises AssertionError with the driver's output if it fails.
+    (see _runner.py). `env` adds environment variables. Raises AssertionError with the driver's
+    output if it fails.
     """
     with tempfile.TemporaryDirectory(prefix="fmu_run_") as tmp:
         args = Path(tmp) / "args.json"
         args.write_text(json.dumps({"fmu": str(fmu), "driver": driver, "kwargs": kwargs}))
-        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        env = {**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"}, **(env or {})}
         env["TMPDIR"] = tmp
         proc = subprocess.run([sys.executable, str(DRIVERS / "_runner.py"), str(args)], cwd=tmp,
                               env=env, capture_output=True, text=True, timeout=timeout)

@@ -4,12 +4,15 @@ fidelity, the trajectory stored in tests/resources/<fidelity>_ref.csv.
 Each reference is produced by tests/resources/make_references.py from <fidelity>_in.csv (steps
 of 0.5, −1 and 0 N m, then a 2 Hz sine; gravity on, θ0 0.5 rad, ω0 −0.3 rad/s, maxh 0.06, 1 s,
 H 0.01) through the same driver (drivers/reference.py: fmpy.simulate_fmu in a fresh process).
-Every column must agree within the atol in <fidelity>_settings.json: 100× the round-off
-sensitivity measured by `make_references.py --sensitivity` (θ0 + 1e-15 rad, Mz × (1 + 2^-52);
+Every column must agree within the atol in <fidelity>_settings.json: the larger of 100× the
+round-off sensitivity and 50× the spread over OpenBLAS kernels, both measured by
+`make_references.py --sensitivity` (θ0 + 1e-15 rad, Mz × (1 + 2^-52), OPENBLAS_CORETYPE;
 reruns are bit-identical), e.g. θ 2e-12 rad for full (sensitivity 1.65e-14), 2e-13 reduced,
-1e-13 rigid. A 1e-3 change of ρ or g moves θ by 7e-4 and 2e-3 rad; a 1e-3 change of E moves the
-full model's θ by 1.0e-9 rad (500× its tolerance) and its energy by 4.5e-8 J (4.5×), the
-reduced model's θ by 4.6e-8 rad; the rigid ODE has no E.
+1e-13 rigid. The kernel spread is what another CPU changes: the reduced energy written on the
+reference machine is 7.6e-13 J off on an AMD EPYC, within its 9e-12 J. A 1e-3 change of ρ or
+g moves θ by 7e-4 and 2e-3 rad; a 1e-3 change of E moves the full model's θ by 1.0e-9 rad (500×
+its tolerance) and its energy by 4.5e-8 J (4.5×), the reduced model's θ by 4.6e-8 rad; the
+rigid ODE has no E.
 
 A failure here means the numbers changed. If the change is intended (a new Newton rule, mesh,
 scheme), regenerate deliberately and say why in the commit:

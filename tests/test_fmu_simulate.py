@@ -7,7 +7,8 @@ from fmu_helpers import run_driver
 def test_simulate_fmu_with_an_input_signal(fmu_path):
     """Mz = 0.2 N m until t = 0.105 s, then −0.2 N m. fmpy adds a communication point at the
     input event, so the run also exercises variable step sizes (0.005 around the switch); a
-    hand-written master on the same time grid with the same held inputs must match it.
+    hand-written master on the same time grid with the same held inputs (fmpy's interpolated
+    values, see drivers/fmu_simulate.py) must match it.
     simulate_fmu gets the extracted folder the hand loop uses (see drivers/fmu_instance.py).
 
     Measured: the hand loop gives the same bits as simulate_fmu (was: within 1e-12); θ against

@@ -15,8 +15,11 @@ what changed (max |new − old| per column, settings that differ). --reason is w
 header line of the CSVs with the date and the versions; say it in the commit too.
 
 --sensitivity writes nothing; it measures what the tolerances are made of: the same run twice
-(bit-identical?), θ0 moved by 1e-15 rad and the torque by 1 ulp (relative 2^-52). Rerun it after
-changing the numerics (Newton, mesh) and update TOLERANCES if the numbers moved.
+(bit-identical?), θ0 moved by 1e-15 rad, the torque by 1 ulp (relative 2^-52), and the run on
+other OpenBLAS kernels (OPENBLAS_CORETYPE, which every x86_64 CPU can execute: what another CPU
+changes). Rerun it after changing the numerics (Newton, mesh) and update TOLERANCES if the
+numbers moved; `--tolerances-only` then rewrites the tolerance block of the settings files
+without touching the references.
 """
 from __future__ import annotations
 
@@ -46,44 +49,54 @@ OUTPUTS = {"full": ("theta", "omega", "alpha", "energy", "sigma_vm_max"),
 START_VALUES = {f: {"fidelity": f, "maxh": 0.06, "dt_max": 0.04, "scheme": "auto",
                     "gravity": True, "theta0": 0.5, "omega0": -0.3} for f in FIDELITIES}
 
-# Tolerances per column: |y − ref| ≤ atol. Each is 100× the larger of the two round-off
-# sensitivities measured by `--sensitivity` (θ0 + 1e-15 rad, Mz × (1 + 2^-52); reruns are
-# bit-identical), rounded up: room for another CPU, libm or BLAS, and still far below the effect
-# of a 1e-3 change of a physics constant (E, ρ, g through the FMU parameters, measured the same
-# way, quoted per column). Measured 2026-12-15 with the versions in the header.
-_WHY = ("100x the round-off sensitivity {s} (max of θ0 + 1e-15 rad and Mz x (1 + 2^-52); reruns "
-        "bit-identical); a 1e-3 change of E / rho / g moves it by {e} / {r} / {g}")
+# Tolerances per column: |y − ref| ≤ atol. Each is the larger of 100× the round-off sensitivity
+# (θ0 + 1e-15 rad, Mz × (1 + 2^-52); reruns are bit-identical) and 50× the largest change the
+# other OpenBLAS kernels make, both measured by `--sensitivity`, rounded up; still far below the
+# effect of a 1e-3 change of a physics constant (E, ρ, g through the FMU parameters, measured the
+# same way, quoted per column). Measured 2026-12-15 (round-off) and 2026-12-17 (kernels), with
+# the versions in the header. The kernel probe exists because 100× round-off alone did not cover
+# another CPU: the reduced model's energy written on the reference machine came out 7.6e-13 J
+# off on an AMD EPYC (AVX2), above the 4e-13 J it then allowed; its modal basis (ARPACK) carries
+# the BLAS kernel's rounding into every output. The kernel spread (1.8e-13 J there) x 50 covers
+# that difference 12x; the full and rigid tolerances already did (2.3e-10 of 1e-8 J on full).
+_WHY = ("max of 100x the round-off sensitivity {s} (θ0 + 1e-15 rad, Mz x (1 + 2^-52); reruns "
+        "bit-identical) and 50x the spread over OpenBLAS kernels {k}; a 1e-3 change of "
+        "E / rho / g moves it by {e} / {r} / {g}")
 
 
-def _tol(atol, s, e, r, g):
-    return {"atol": atol, "justification": _WHY.format(s=s, e=e, r=r, g=g)}
+def _tol(atol, s, k, e, r, g):
+    return {"atol": atol, "justification": _WHY.format(s=s, k=k, e=e, r=r, g=g)}
 
 
 TOLERANCES: dict[str, dict[str, dict]] = {
     "full": {  # sensitivity set by the Newton tolerance (energy, stress: the elastic state)
         "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
-        "theta": _tol(2e-12, "1.65e-14 rad", "1.0e-9", "7.2e-4", "2.2e-3"),
-        "omega": _tol(2e-11, "1.43e-13 rad/s", "1.3e-8", "4.7e-3", "1.6e-2"),
-        "alpha": _tol(6e-11, "5.65e-13 rad/s2", "3.0e-8", "3.9e-2", "1.1e-1"),
-        "energy": _tol(1e-8, "1.01e-10 J", "4.5e-8", "2.1e-3", "1.9e-3"),
-        "sigma_vm_max": _tol(20.0, "0.142 Pa (of 3.6e6)", "1.7e3", "2.0e3", "1.9e3"),
+        "theta": _tol(2e-12, "1.65e-14 rad", "2.0e-14", "1.0e-9", "7.2e-4", "2.2e-3"),
+        "omega": _tol(2e-11, "1.43e-13 rad/s", "1.2e-13", "1.3e-8", "4.7e-3", "1.6e-2"),
+        "alpha": _tol(6e-11, "5.65e-13 rad/s2", "7.8e-13", "3.0e-8", "3.9e-2", "1.1e-1"),
+        "energy": _tol(1e-8, "1.01e-10 J", "1.5e-10", "4.5e-8", "2.1e-3", "1.9e-3"),
+        "sigma_vm_max": _tol(20.0, "0.142 Pa (of 3.6e6)", "0.26", "1.7e3", "2.0e3", "1.9e3"),
     },
     "reduced": {  # sigma_vm_max carries the undamped modal vibration: phase-sensitive
         "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
-        "theta": _tol(2e-13, "2.0e-15 rad", "4.6e-8", "7.2e-4", "2.2e-3"),
-        "omega": _tol(2e-12, "1.2e-14 rad/s", "2.3e-6", "4.7e-3", "1.6e-2"),
-        "alpha": _tol(7e-12, "6.8e-14 rad/s2", "1.3e-4", "3.9e-2", "1.1e-1"),
-        "energy": _tol(4e-13, "3.6e-15 J", "5.0e-5", "2.1e-3", "1.9e-3"),
-        "sigma_vm_max": _tol(1.0, "7.8e-3 Pa (of 4.8e6)", "3.3e6", "4.0e6", "1.4e3"),
+        "theta": _tol(2e-13, "2.0e-15 rad", "1.9e-15", "4.6e-8", "7.2e-4", "2.2e-3"),
+        "omega": _tol(2e-12, "1.2e-14 rad/s", "1.2e-14", "2.3e-6", "4.7e-3", "1.6e-2"),
+        "alpha": _tol(3e-11, "6.8e-14 rad/s2", "4.7e-13", "1.3e-4", "3.9e-2", "1.1e-1"),
+        "energy": _tol(9e-12, "3.6e-15 J", "1.8e-13", "5.0e-5", "2.1e-3", "1.9e-3"),
+        "sigma_vm_max": _tol(5.0, "7.8e-3 Pa (of 4.8e6)", "0.098", "3.3e6", "4.0e6", "1.4e3"),
     },
     "rigid": {  # E does not enter the rigid ODE: only rho and g can be caught
         "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
-        "theta": _tol(1e-13, "1.0e-15 rad", "0 (no elasticity)", "7.2e-4", "2.2e-3"),
-        "omega": _tol(7e-13, "6.2e-15 rad/s", "0 (no elasticity)", "4.7e-3", "1.6e-2"),
-        "alpha": _tol(4e-12, "3.9e-14 rad/s2", "0 (no elasticity)", "3.9e-2", "1.1e-1"),
-        "energy": _tol(2e-13, "1.3e-15 J", "0 (no elasticity)", "2.1e-3", "1.9e-3"),
+        "theta": _tol(1e-13, "1.0e-15 rad", "5.6e-16", "0 (no elasticity)", "7.2e-4", "2.2e-3"),
+        "omega": _tol(7e-13, "6.2e-15 rad/s", "3.4e-15", "0 (no elasticity)", "4.7e-3",
+                      "1.6e-2"),
+        "alpha": _tol(4e-12, "3.9e-14 rad/s2", "2.1e-14", "0 (no elasticity)", "3.9e-2",
+                      "1.1e-1"),
+        "energy": _tol(2e-13, "1.3e-15 J", "8.9e-16", "0 (no elasticity)", "2.1e-3", "1.9e-3"),
     },
 }
+# OpenBLAS kernels the --sensitivity probe runs on (any x86_64 CPU can execute them)
+BLAS_KERNELS = ("Sandybridge", "Nehalem", "Prescott")
 
 
 def input_rows():
@@ -116,10 +129,12 @@ def write_csv(path: Path, header: str, columns: dict[str, list[float]]):
     path.write_text("\n".join(lines) + "\n")
 
 
-def run(fmu: str, fidelity: str, input_csv: Path, start_values: dict | None = None) -> dict:
+def run(fmu: str, fidelity: str, input_csv: Path, start_values: dict | None = None,
+        blas_kernel: str | None = None) -> dict:
+    env = None if blas_kernel is None else {"OPENBLAS_CORETYPE": blas_kernel}
     return run_driver(fmu, "reference.simulate", timeout=300, input_csv=str(input_csv),
                       start_values=start_values or START_VALUES[fidelity], stop_time=STOP_TIME,
-                      H=H, outputs=list(OUTPUTS[fidelity]))
+                      H=H, outputs=list(OUTPUTS[fidelity]), env=env)
 
 
 def max_diff(a: dict, b: dict) -> dict:
@@ -146,9 +161,10 @@ def sensitivity(fmu: str, fidelity: str, tmp: Path):
     write_csv(ulp, "sensitivity", {"time": [t for t, _ in rows],
                                    "Mz": [m * (1 + 2.0 ** -52) for _, m in rows]})
     torque = run(fmu, fidelity, ulp)
+    kernels = [(f"OpenBLAS {k}", run(fmu, fidelity, path, blas_kernel=k)) for k in BLAS_KERNELS]
     print(f"{fidelity}: max |Δ| per column")
-    for label, other in (("rerun", again), ("theta0 + 1e-15 rad", theta0),
-                         ("Mz × (1 + 2^-52)", torque)):
+    for label, other in [("rerun", again), ("theta0 + 1e-15 rad", theta0),
+                         ("Mz × (1 + 2^-52)", torque)] + kernels:
         d = max_diff(base, other)
         print(f"  {label:20s} " + "  ".join(f"{k} {v:.2e}" for k, v in d.items() if k != "time"))
     print("  max |ref| per column " + "  ".join(
@@ -203,7 +219,17 @@ def main(argv=None):
     ap.add_argument("--reason", help="why the references are (re)written; goes in the header")
     ap.add_argument("--sensitivity", action="store_true",
                     help="measure repeatability and round-off sensitivity; write nothing")
+    ap.add_argument("--tolerances-only", action="store_true",
+                    help="rewrite only the tolerance block of the settings files from TOLERANCES")
     args = ap.parse_args(argv)
+    if args.tolerances_only:
+        for fidelity in args.fidelity or FIDELITIES:
+            path = HERE / f"{fidelity}_settings.json"
+            settings = json.loads(path.read_text())
+            settings["tolerance"] = TOLERANCES[fidelity]
+            path.write_text(json.dumps(settings, indent=2, ensure_ascii=False) + "\n")
+            print(f"  rewrote the tolerances of {path.name}")
+        return 0
     if not args.sensitivity and not args.reason:
         ap.error("--reason is required when writing references")
     with tempfile.TemporaryDirectory(prefix="make_refs_") as tmp:
