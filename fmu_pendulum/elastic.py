@@ -1,10 +1,19 @@
 """The full model's elastic force and strain energy, vectorized at the quadrature points.
 
-For a step from u_n to u the energy-momentum force is h ∫ F_mid S(C_avg) : ∇w dx with
-F_mid = I + ∇(u_n + u)/2 and C_avg = (C_n + C)/2 (fem.py's docstring). `begin_step(u_n)`
-caches F_n and C_n at the points; `force(u)` is then two sparse products and a few array
-operations (quadrature.py). The strain energy uses the same rule, so the energy the scheme
-conserves is the one reported.
+For a step from u_n to u the energy-momentum force is h ∫ F_mid S_algo : ∇w dx with
+F_mid = I + ∇(u_n + u)/2 and the discrete-gradient stress (Gonzalez, CMAME 190, 2000)
+
+    S_algo = S(C_avg) + 2 (W(C) − W(C_n) − ½ S(C_avg) : ΔC) / (ΔC : ΔC) · ΔC,   ΔC = C − C_n,
+
+C_avg = (C_n + C)/2 (fem.py's docstring). Since sym(F_midᵀ ∇(u − u_n)) = ½ ΔC exactly, the
+internal work over the step is ∫ ½ S_algo : ΔC = ∫ W(C) − W(C_n): the strain energy is conserved
+exactly for any hyperelastic W, not only to O(|ΔC|³) as with S(C_avg) alone (the soft body under
+the ±2 N m square wave drifted by 8e-4 of m g ℓ with it). S_algo is symmetric, so angular
+momentum stays exact. Where |ΔC| < 1e-4 the correction (O(|ΔC|²) relative) is left out: there it
+would be round-off (`_DC2_MIN`).
+`begin_step(u_n)` caches F_n, C_n and W(C_n) at the points; `force(u)` is then two sparse
+products and a few array operations (quadrature.py). The strain energy uses the same rule, so
+the energy the scheme conserves is the one reported.
 """
 from __future__ import annotations
 
@@ -12,6 +21,13 @@ import numpy as np
 
 from .material import NeoHookean
 from .quadrature import QuadratureGradient
+
+
+# the discrete-gradient correction is applied only where |ΔC| > 1e-4 (|ΔC|² > _DC2_MIN): its
+# numerator W(C) − W(C_n) − ½ S:ΔC is O(|ΔC|³) μ but carries a round-off of ~ε_mach μ, so below
+# that its quotient is noise (on steel, |ΔC| ~ 1e-7, it would be 0.4 % of the stress); the
+# energy error left there is O(|ΔC|³) μ per step, < 1e-12 μ
+_DC2_MIN = 1e-8
 
 
 class ElasticForce:
@@ -31,15 +47,28 @@ class ElasticForce:
                                       f01 * f01 + f11 * f11)
 
     def begin_step(self, u_old: np.ndarray):
-        """Cache F_n and C_n at the quadrature points for the step from u_old."""
-        self._old = self._gradient_and_metric(self.quad.gradient(u_old))
+        """Cache F_n, C_n and W(C_n) at the quadrature points for the step from u_old."""
+        F, C = self._gradient_and_metric(self.quad.gradient(u_old))
+        self._old = F, C, self.material.energy_components(*C)
 
     def force(self, u: np.ndarray) -> np.ndarray:
-        """h ∫ F_mid S(C_avg) : ∇w dx for the step from the cached u_n to u [N]."""
+        """h ∫ F_mid S_algo : ∇w dx for the step from the cached u_n to u [N]."""
+        mat = self.material
         (f00, f01, f10, f11), (c11, c12, c22) = self._gradient_and_metric(self.quad.gradient(u))
-        (g00, g01, g10, g11), (d11, d12, d22) = self._old
-        s11, s12, s22 = self.material.pk2_components(0.5 * (c11 + d11), 0.5 * (c12 + d12),
-                                                     0.5 * (c22 + d22))
+        (g00, g01, g10, g11), (d11, d12, d22), w_old = self._old
+        s11, s12, s22 = mat.pk2_components(0.5 * (c11 + d11), 0.5 * (c12 + d12),
+                                           0.5 * (c22 + d22))
+        e11, e12, e22 = c11 - d11, c12 - d12, c22 - d22        # ΔC
+        dc2 = e11 * e11 + 2.0 * e12 * e12 + e22 * e22           # ΔC : ΔC
+        big = np.flatnonzero(dc2 > _DC2_MIN)
+        if big.size:  # the discrete-gradient correction where it is above round-off
+            a11, a12, a22 = e11[big], e12[big], e22[big]
+            work = 0.5 * (s11[big] * a11 + 2.0 * s12[big] * a12 + s22[big] * a22)  # ½ S:ΔC
+            alpha = 2.0 * (mat.energy_components(c11[big], c12[big], c22[big]) - w_old[big]
+                           - work) / dc2[big]
+            s11[big] += alpha * a11
+            s12[big] += alpha * a12
+            s22[big] += alpha * a22
         m00, m01, m10, m11 = 0.5 * (f00 + g00), 0.5 * (f01 + g01), 0.5 * (f10 + g10), \
             0.5 * (f11 + g11)
         P = np.empty((4, self.quad.nq))

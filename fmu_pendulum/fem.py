@@ -6,10 +6,11 @@ known and the drive torque held constant over [t_n, t_n+1],
     M (v_n+1 − v_n)/dt = f_ext(u_mid) − ∫ h F_mid S(C_avg) : ∇w dx − Bᵀλ,     B u_n+1 = 0,
     (u_n+1 − u_n)/dt = (v_n + v_n+1)/2,
 
-with F_mid = I + ∇(u_n + u_n+1)/2 and C_avg = (C_n + C_n+1)/2. Because the stress is evaluated at
-the averaged right Cauchy–Green tensor and pushed forward with the midpoint gradient, the scheme
-conserves angular momentum exactly and energy exactly for a quadratic energy in C (to O(|ΔC|³) for
-Neo-Hookean, i.e. to round-off for steel strains), which is what keeps long spins and swings
+with F_mid = I + ∇(u_n + u_n+1)/2 and C_avg = (C_n + C_n+1)/2, S(C_avg) with Gonzalez's
+discrete-gradient correction (elastic.py). Because the stress is symmetric and pushed forward with
+the midpoint gradient, the scheme conserves angular momentum exactly, and the correction makes
+the internal work equal the strain energy change, so energy is conserved exactly for the
+Neo-Hookean law too (without it: to O(|ΔC|³)), which is what keeps long spins and swings
 bounded where plain Newmark on total-Lagrangian displacements blows up. There is no acceleration
 state, so a torque that jumps between steps acts over the whole step (no half-step lag). The step
 is composed to fourth order (`stepping.COMPOSITIONS`).

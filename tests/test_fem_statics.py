@@ -53,9 +53,15 @@ def test_dynamic_model_internal_force_carries_thickness(model):
     assert np.linalg.norm(f - ku) <= 1.4e-6 * np.linalg.norm(ku)
 
 
-def test_vectorized_force_equals_ngsolve_form(model):
-    """The residual's vectorized Neo-Hookean force is the NGSolve form of the same law."""
+def test_vectorized_force_equals_ngsolve_form(model, monkeypatch):
+    """The residual's vectorized Neo-Hookean force is the NGSolve form of the same law, F_mid
+    S(C_avg), with the discrete-gradient correction off (its threshold above every |ΔC|²: the
+    random field below has |ΔC| up to ~1e-3, where the correction is on and moves the force by
+    2.5e-4 relative; test_fem_discrete_gradient.py checks the correction)."""
     from ngsolve import BilinearForm, Grad, GridFunction, Id, InnerProduct, dx
+    import fmu_pendulum.elastic as elastic
+
+    monkeypatch.setattr(elastic, "_DC2_MIN", np.inf)
 
     V = model.V
     rng = np.random.default_rng(1)
