@@ -15,8 +15,9 @@ Per scene, in fresh subprocesses of one invocation:
   wall and CPU seconds per simulated second, Newton iterations per stage, tangent refreshes and
   full-Newton fallbacks per simulated second, dofs, peak RSS;
 * the converged reference: the same scene on the twice-finer mesh (maxh / 2) with internal
-  steps of 0.0025 s (yoshida4); max |θ − θ_ref| and the tip deflection's deviation against its
-  peak;
+  steps of 0.0025 s (yoshida4), or of 0.000625 s (suzuki4) on the scenes where that time
+  discretization is not converged to 1e-5 rad (`REF_FINE`, from benchmarks/reference_check.py);
+  max |θ − θ_ref| and the tip deflection's deviation against its peak;
 * the ratio of each scene's wall per simulated second to the steel default's of the same run,
   and the steel closed loop (the main job's PID at H = 0.01) against the tutorial's scheme.
 
@@ -39,6 +40,17 @@ from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worke
 from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
 
 REF_DT = 0.0025
+# scenes whose yoshida4 0.0025 s run is more than 1e-5 rad off suzuki4 at 0.000625 s on the same
+# mesh (benchmarks/results/reference_check.md: soft_torque 4.8e-4, soft_hold 1.2e-5,
+# slender_2mm_torque 9.4e-5): their
+# references take the finer time discretization
+REF_FINE = {"soft_torque", "soft_hold", "slender_2mm_torque"}
+REF_FINE_DT = 0.000625
+
+
+def reference_settings(scene: str) -> tuple[str, float]:
+    """(scheme, dt_max) of the scene's converged reference."""
+    return ("suzuki4", REF_FINE_DT) if scene in REF_FINE else ("yoshida4", REF_DT)
 REF_CACHE = RESULTS / "flex_references.json"  # θ and tip of every converged reference
 THETA_TOL = 1e-4  # auto's default theta_tol [rad]
 # the other fidelities at their defaults (fidelity.make_model), for the brute-force choice of the
@@ -47,7 +59,7 @@ FIDELITIES = ("rigid", "reduced", "auto")
 REPEATS = 5
 
 
-def _build(kind: str, p, theta0: float):
+def _build(kind: str, p, theta0: float, scene: str = ""):
     from fmu_pendulum import FullPendulum, SolverOptions
     from pendulum_lab.tutorial_scheme import TutorialPendulum
     if kind == "tutorial":
@@ -56,12 +68,12 @@ def _build(kind: str, p, theta0: float):
         from fmu_pendulum.fidelity import make_model
         return make_model(kind, p, theta0)
     return FullPendulum(p, theta0, options=SolverOptions(
-        scheme="yoshida4" if kind == "reference" else "auto"))
+        scheme=reference_settings(scene)[0] if kind == "reference" else "auto"))
 
 
-def _run(m, kind: str, torque, t_end: float):
+def _run(m, kind: str, torque, t_end: float, scene: str = ""):
     """θ and tip deflection at every communication point, wall and CPU time of the loop [s]."""
-    dt_max = REF_DT if kind == "reference" else 0.04
+    dt_max = reference_settings(scene)[1] if kind == "reference" else 0.04
     law = hold_law(m.rigid) if torque == "hold" else (lambda th, om, t: torque(t))
     n = int(round(t_end / H))
     th, tip = [m.theta], [0.0 if kind == "tutorial" else m.tip_deflection()]
@@ -86,9 +98,9 @@ def worker(c: dict) -> dict:
     if c["kind"] == "reference":  # the twice-finer mesh is beyond the FMU's default size cap
         p = p.with_(maxh=p.maxh / 2, max_dofs=200_000)
     t0 = time.perf_counter()
-    m = _build(c["kind"], p, theta0)
+    m = _build(c["kind"], p, theta0, c["scene"])
     setup = time.perf_counter() - t0
-    th, tip, wall, cpu = _run(m, c["kind"], torque, t_end)
+    th, tip, wall, cpu = _run(m, c["kind"], torque, t_end, c["scene"])
     if c["kind"] in FIDELITIES:  # runs of 10-20 ms: the best of repeated runs from the start
         total = wall
         for _ in range(REPEATS - 1):
@@ -192,7 +204,8 @@ def choice(results, failed):
 def report(rows, info, total, quick, choice_rows=()):
     header = dict(info, benchmark="python benchmarks/flex_cost.py" + (" --quick" if quick else ""),
                   settings=f"H {H} s; default: scheme auto, dt_max 0.04, the body's default mesh; "
-                           f"reference: maxh/2, yoshida4, dt_max {REF_DT}",
+                           f"reference: maxh/2, yoshida4, dt_max {REF_DT} "
+                           f"(suzuki4, dt_max {REF_FINE_DT} on {', '.join(sorted(REF_FINE))})",
                   total_wall_s=total,
                   model_source_hashes=",".join(sorted({r.get("source_hash", "?") for r in rows})))
     write_csv(RESULTS / f"flex_cost{'_quick' if quick else ''}.csv", rows, header)
@@ -238,7 +251,9 @@ def main(argv=None):
     failed = []
     cache = json.loads(REF_CACHE.read_text()) if REF_CACHE.exists() else {}
     for i, c in enumerate(configurations(a.quick, a.only, a.references)):
-        if c["kind"] == "reference" and a.reuse_references and c["scene"] in cache:
+        stored = cache.get(c["scene"], {})
+        if c["kind"] == "reference" and a.reuse_references and stored and \
+                stored.get("settings", ["yoshida4", REF_DT]) == list(reference_settings(c["scene"])):
             results[(c["scene"], c["kind"])] = cache[c["scene"]]
             print(f"[{i + 1}] {c['scene']} reference: stored ({REF_CACHE.name})", flush=True)
             continue
@@ -253,6 +268,7 @@ def main(argv=None):
         if c["kind"] == "reference":
             cache[c["scene"]] = {k: r[k] for k in ("theta", "tip", "wall_per_sim_s",
                                                   "newton_per_stage", "ndof", "source_hash")}
+            cache[c["scene"]]["settings"] = list(reference_settings(c["scene"]))
             REF_CACHE.write_text(json.dumps(cache))
         print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
               f"{r['newton_per_stage']:.2f} it/stage, dofs {r['ndof']}", flush=True)
