@@ -63,9 +63,11 @@ _MAX_SPIN_FRACTION = 0.5      # |ω|/Ω₁ above which steps are refused (beyond
 MAX_STATIC_DEFLECTION = 0.05  # static deflection under gravity / body length refused at init
 # deflection ratio ε beyond which steps are refused (benchmarks/results/reduced_flex.md): the
 # measured θ error per simulated second is ≈ 2e-5 (ε/1.5e-3)^1.4 rad for gravity/centrifugal
-# deflection and reaches 1e-4 rad at a drive deflection of 2.5e-3, hence the limit and the weight
+# deflection and reaches 1e-4 rad at a drive deflection of 3.0e-3 (2.2e-3 → 3.2e-5 rad on
+# slender_2mm_torque against its converged reference, flex_cost.md; 1.0e-2 → 9.3e-3 on soft),
+# hence the limit and the weight 4e-3/3.0e-3
 DEFLECTION_LIMIT = 4e-3
-W_DRIVE = 1.5   # weight of the drive deflection in ε (it bends the rod at the hinge)
+W_DRIVE = 1.35  # weight of the drive deflection in ε (it bends the rod at the hinge)
 
 
 class TooSoftForReduced(ValueError):
