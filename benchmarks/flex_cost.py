@@ -5,6 +5,7 @@
     python benchmarks/flex_cost.py --only soft,soft_torque
     python benchmarks/flex_cost.py --references soft,slender_2mm   # references for a subset
     python benchmarks/flex_cost.py --reuse-references   # the references of flex_references.json
+    python benchmarks/flex_cost.py --references-only    # compute the references and stop
 
 Scenes (pendulum_lab.flex_scenes): the steel default and the flexible bodies of issue 10, each
 released from θ0 = π/2 under gravity, a torque-driven variant (±2 N m square wave at 1 Hz from
@@ -42,15 +43,19 @@ from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
 REF_DT = 0.0025
 # scenes whose yoshida4 0.0025 s run is more than 1e-5 rad off suzuki4 at 0.000625 s on the same
 # mesh (benchmarks/results/reference_check.md: soft_torque 4.8e-4, soft_hold 1.2e-5,
-# slender_2mm_torque 9.4e-5): their
-# references take the finer time discretization
+# slender_2mm_torque 9.4e-5): their references take suzuki4 at 0.00125 s, which is converged to
+# ~6e-6 rad (suzuki4 at 0.0025 s is 7.4e-5 / 9.9e-5 rad off 0.000625 s there, fourth order)
 REF_FINE = {"soft_torque", "soft_hold", "slender_2mm_torque"}
-REF_FINE_DT = 0.000625
+REF_FINE_DT = 0.00125
+# the mesh rule the references were computed with (sizing.py): stored with each reference, so
+# that a changed default mesh does not reuse references of the old one
+REF_MESH = "hinge-corner-32"
 
 
-def reference_settings(scene: str) -> tuple[str, float]:
-    """(scheme, dt_max) of the scene's converged reference."""
-    return ("suzuki4", REF_FINE_DT) if scene in REF_FINE else ("yoshida4", REF_DT)
+def reference_settings(scene: str) -> list:
+    """[scheme, dt_max, mesh rule] of the scene's converged reference."""
+    return ["suzuki4", REF_FINE_DT, REF_MESH] if scene in REF_FINE else \
+        ["yoshida4", REF_DT, REF_MESH]
 REF_CACHE = RESULTS / "flex_references.json"  # θ and tip of every converged reference
 THETA_TOL = 1e-4  # auto's default theta_tol [rad]
 # the other fidelities at their defaults (fidelity.make_model), for the brute-force choice of the
@@ -125,16 +130,19 @@ def worker(c: dict) -> dict:
             "source_hash": source_hash(), **extra}
 
 
-def configurations(quick: bool, only: str | None, references: str | None = None):
+def configurations(quick: bool, only: str | None, references: str | None = None,
+                   references_only: bool = False):
     names = list(SCENES)
     if quick:
         names = ["steel", "soft", "slender_2mm"]
     if only:
         names = [n for n in names if n in only.split(",")] or names[:0]
+    ref_names = names if references is None else [n for n in names if n in references.split(",")]
+    if references_only:
+        return [dict(scene=n, kind="reference") for n in ref_names]
     cfgs = [dict(scene=n, kind="default") for n in names]
     if not quick:
         cfgs += [dict(scene=n, kind=k) for n in names for k in FIDELITIES]
-    ref_names = names if references is None else [n for n in names if n in references.split(",")]
     if not quick:
         cfgs += [dict(scene=n, kind="reference") for n in ref_names]
     if "steel_hold" in SCENES and (not only or "steel_hold" in only):
@@ -244,16 +252,18 @@ def main(argv=None):
                     help=f"take the references stored in {REF_CACHE.name} by an earlier run "
                     "(the reference is the physics, not the code under test) instead of "
                     "recomputing them")
+    ap.add_argument("--references-only", action="store_true",
+                    help=f"compute the references (of --references) into {REF_CACHE.name} and stop")
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
     info, t_start, results = machine_info(), time.perf_counter(), {}
     failed = []
     cache = json.loads(REF_CACHE.read_text()) if REF_CACHE.exists() else {}
-    for i, c in enumerate(configurations(a.quick, a.only, a.references)):
+    for i, c in enumerate(configurations(a.quick, a.only, a.references, a.references_only)):
         stored = cache.get(c["scene"], {})
         if c["kind"] == "reference" and a.reuse_references and stored and \
-                stored.get("settings", ["yoshida4", REF_DT]) == list(reference_settings(c["scene"])):
+                stored.get("settings") == reference_settings(c["scene"]):
             results[(c["scene"], c["kind"])] = cache[c["scene"]]
             print(f"[{i + 1}] {c['scene']} reference: stored ({REF_CACHE.name})", flush=True)
             continue
@@ -268,10 +278,12 @@ def main(argv=None):
         if c["kind"] == "reference":
             cache[c["scene"]] = {k: r[k] for k in ("theta", "tip", "wall_per_sim_s",
                                                   "newton_per_stage", "ndof", "source_hash")}
-            cache[c["scene"]]["settings"] = list(reference_settings(c["scene"]))
+            cache[c["scene"]]["settings"] = reference_settings(c["scene"])
             REF_CACHE.write_text(json.dumps(cache))
         print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
               f"{r['newton_per_stage']:.2f} it/stage, dofs {r['ndof']}", flush=True)
+    if a.references_only:
+        return
     rows = analyse({k: v for k, v in results.items() if k[1] not in FIDELITIES})
     for r in rows:
         r["source_hash"] = results[(r["scene"], "default")]["source_hash"]

@@ -40,3 +40,11 @@ def static_deflection(p: PendulumParams, g: float | None = None) -> float:
     g = p.g if g is None else g
     L, EI = rod_length(p), bending_stiffness(p)
     return g * L ** 3 / EI * (head_mass(p) / 3.0 + rod_mass(p) / 8.0)
+
+
+def cantilever_frequency(p) -> float:
+    """First bending frequency of the rod clamped at the hinge with the head as a tip mass,
+    √(3EI / (L³ (m_head + 0.24 m_rod))) [rad/s]: a lower bound of the pinned body's first
+    elastic frequency (4.2-6.0x below it on the scenes), available before meshing."""
+    L = rod_length(p)
+    return math.sqrt(3.0 * bending_stiffness(p) / (L ** 3 * (head_mass(p) + 0.24 * rod_mass(p))))

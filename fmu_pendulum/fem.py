@@ -28,6 +28,7 @@ fails, `NewtonFailure` is raised with the state unchanged.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -43,6 +44,7 @@ from .errors import StepFailure
 from .geometry import HINGE, make_mesh
 from .linear import assemble, torque_weight
 from .material import NeoHookean
+from .modes import ModalBasis, compute_basis
 from .params import PendulumParams
 from .rigid import RigidProperties
 from .newton import (AUTO_YOSHIDA_TURN, AUTO_YOSHIDA_UP_TO, SCHEMES, TOL_ENERGY,  # noqa: F401
@@ -50,6 +52,7 @@ from .newton import (AUTO_YOSHIDA_TURN, AUTO_YOSHIDA_UP_TO, SCHEMES, TOL_ENERGY,
 from .stepping import COMPOSITIONS, SteppedModel, check_initial
 from .stress import FieldOutputs
 from .tangent import CorotatedTangent, ExactTangent
+from .vibration import EXCITED_COUPLING, EXCITED_RELEASE, FirstModeMonitor
 
 
 ngs.SetNumThreads(1)  # one thread: bit-for-bit reproducible assembly and solves
@@ -72,12 +75,13 @@ class FEMState:
     geo_rot: float = 0.0  # geometric stiffness along the rigid rotation at the end of the step
     u_tan: np.ndarray | None = None   # co-rotated displacement of the Newton tangent (None: 0)
     du_bar: np.ndarray | None = None  # co-rotated displacement rate of the last stage [m/s]
+    excited: bool = False  # the last advance() ran under the excited-body rule (vibration.py)
 
     def copy(self) -> "FEMState":
         def c(a):
             return None if a is None else a.copy()
         return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last,
-                        self.work, self.geo_rot, c(self.u_tan), c(self.du_bar))
+                        self.work, self.geo_rot, c(self.u_tan), c(self.du_bar), self.excited)
 
 
 class FullPendulum(SteppedModel, FieldOutputs):
@@ -102,10 +106,14 @@ class FullPendulum(SteppedModel, FieldOutputs):
         self.mesh = mesh if mesh is not None else make_mesh(self.p)
         self.material = NeoHookean(self.p)
         self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
-        self.tol_energy = TOL_ENERGY * self.rigid.mass * G_SCALE * self.rigid.l_com
+        self.mgl = self.rigid.mass * G_SCALE * self.rigid.l_com  # energy scale [J]
+        self.tol_energy = TOL_ENERGY * self.mgl
         self.ops = assemble(self.mesh, self.p)
         self.stats = {"steps": 0, "stages": 0, "newton_iterations": 0, "rejections": 0,
-                      "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0}
+                      "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0,
+                      "excited_steps": 0}
+        self.vibration = FirstModeMonitor(self)
+        self._excited = False
         self._build_spaces()
         self._build_forms()
         self._precompute_vectors()
@@ -239,7 +247,32 @@ class FullPendulum(SteppedModel, FieldOutputs):
         """Global displacement coefficients on the vector space (n,) [m]."""
         return self._state.u[: self.nV].copy()
 
+    @functools.cached_property
+    def modes(self) -> ModalBasis:
+        """The body's first normal mode (`modes.compute_basis`), computed on first use."""
+        return compute_basis(self.ops, 1, [])
+
     # ------------------------------------------------------------------ stepping
+    def step(self, Mz: float, dt: float):
+        self._excited = False  # a single step is taken as asked
+        super().step(Mz, dt)
+
+    def _min_internal_steps(self, Mz: float, H: float, n: int) -> int:
+        """The excited-body rule (vibration.py): with scheme "auto", internal steps of at most
+        opt.excited_dt with Suzuki's composition from the step where the first mode's coupling
+        Q to the spin exceeds EXCITED_COUPLING until it falls below EXCITED_RELEASE."""
+        self._excited = False
+        if self.opt.scheme != "auto" or self.opt.excited_dt is None:
+            return n
+        q = self.vibration.coupling(self._state, self.omega,
+                                    float(self.rigid.alpha(self.theta, Mz)), Mz, H / n,
+                                    self._composition(H / n))
+        if q <= (EXCITED_RELEASE if self._state.excited else EXCITED_COUPLING):
+            return n
+        self._excited = True
+        self.stats["excited_steps"] += 1
+        return max(n, math.ceil(H / self.opt.excited_dt - 1e-9))
+
     def _step(self, Mz: float, dt: float):
         self._step_halving(Mz, dt, self.opt.max_halvings)
         self.stats["steps"] += 1
@@ -260,7 +293,8 @@ class FullPendulum(SteppedModel, FieldOutputs):
     def _composition(self, dt: float):
         scheme = self.opt.scheme
         if scheme == "auto":
-            slow = abs(dt) <= AUTO_YOSHIDA_UP_TO and abs(self.omega * dt) <= AUTO_YOSHIDA_TURN
+            slow = abs(dt) <= AUTO_YOSHIDA_UP_TO and abs(self.omega * dt) <= AUTO_YOSHIDA_TURN \
+                and not self._excited
             scheme = "yoshida4" if slow else "suzuki4"
         return COMPOSITIONS[scheme]
 
@@ -421,7 +455,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         du_bar = (rotate_by(self._X + u[:nV], -theta_new)
                   - rotate_by(self._X + uo[:nV], -st.theta)) / dt
         self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot,
-                               self._u_tan, du_bar)
+                               self._u_tan, du_bar, self._excited)
 
     # ------------------------------------------------------------------ helpers
     def _apply_update(self, u, du, sigma=1.0):

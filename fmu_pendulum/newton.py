@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .stepping import DTHETA_MAX
+from .vibration import EXCITED_DT
 
 # "auto": the cheaper composition that keeps θ within 1e-4 rad on the benchmark scenes for the
 # step at hand (benchmarks/work_precision.py): Yoshida's 3 stages up to 0.015 s, Suzuki's 5
@@ -47,6 +48,8 @@ class SolverOptions:
     full_after: int = 20        # still not converged: full Newton with the exact tangent
     max_halvings: int = 6       # a failing step is split into at most 2**max_halvings sub-steps
     dtheta_max: float = DTHETA_MAX  # largest rotation per internal step of advance() [rad]
+    excited_dt: float | None = EXCITED_DT  # internal step [s] of advance() while the first mode
+                                # vibrates on a spinning body (vibration.py); None: rule off
     compile: bool = True        # compile the coefficient-function trees (Compile())
     realcompile: bool = False   # compile them to machine code (needs ngscxx, costs seconds once)
 

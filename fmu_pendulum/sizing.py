@@ -8,7 +8,10 @@ circles (the tutorial's head). Every size scales with s = maxh / REF_MAXH, so on
 or coarsens the whole mesh. The counts were chosen from benchmarks/mesh_convergence.py
 (benchmarks/results/mesh_convergence.md): on the slender rod the tip deflection against a
 twice-finer mesh is 10 % off without any junction refinement, 1.6 % with the corners at w/16,
-0.65 % at w/32 (0.39 % at w/64), for 4,746 / 5,172 / 5,512 / 5,814 dofs.
+0.65 % at w/32 (0.39 % at w/64), for 4,746 / 5,172 / 5,512 / 5,814 dofs. The hinge edge's ends
+carry the largest drive traction (x/r_rod · n): on the soft body under ±2 N m (`soft_torque`, 1 s,
+suzuki4 at 0.00125 s) θ against the twice-finer mesh is 3.3e-4 rad off without their grading and
+3.7e-5 with it at w/32, for 4,778 dofs instead of 4,512.
 """
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ ROD_ACROSS = 2      # elements across the rod width at maxh = REF_MAXH (order >=
 ROD_ACROSS_P1 = 4   # the same for order 1 (linear triangles need more to bend)
 HINGE_ACROSS = 4    # segments along the hinge edge at maxh = REF_MAXH
 CORNER_ACROSS = 32  # rod width / element size at the rod-head corners, at maxh = REF_MAXH
+HINGE_CORNER_ACROSS = 32  # rod width / element size at the hinge edge's two ends, at REF_MAXH
 HEAD_FRACTION = 1 / 5      # head face size / r_head
 CIRCLE_FRACTION = 1 / 20   # head circle edge size / r_head
 
@@ -54,7 +58,8 @@ def local_sizes(p, rod_across: float | None = None, hinge_across: float | None =
     head = min(p.maxh, s * p.r_head * HEAD_FRACTION)
     circles = min(head, s * p.r_head * CIRCLE_FRACTION)
     corner = min(hinge, s * w / corner_across)
-    return MeshSizes(rod, hinge, head, circles, corner)
+    hinge_corner = min(hinge, s * w / HINGE_CORNER_ACROSS)
+    return MeshSizes(rod, hinge, head, circles, corner, hinge_corner)
 
 
 # ---------------------------------------------------------------------- size estimate
@@ -110,6 +115,7 @@ def size_field(p, x, y, h: MeshSizes | None = None):
         h.hinge + g * d_hinge,
         h.hinge + g * np.hypot(np.maximum(np.abs(x) - p.r_rod, 0), np.abs(y - y_end)),
         h.corner + g * np.hypot(np.abs(x) - p.r_rod, y - y_end),
+        (h.hinge_corner or h.hinge) + g * np.hypot(np.abs(x) - p.r_rod, y),
         h.circles + g * np.abs(rho - p.r_hole),
         h.circles + g * np.abs(rho - p.r_head)])
     return out

@@ -115,7 +115,13 @@ class SteppedModel:
         dt_max = check_positive("dt_max", dt_max)
         n = internal_steps(H, dt_max, self.omega, float(self.rigid.alpha(self.theta, Mz)),
                            self.dtheta_max, Mz)
+        n = self._min_internal_steps(Mz, H, n)
         self._atomic(Mz, H / n, n, self.t + H)
+
+    def _min_internal_steps(self, Mz: float, H: float, n: int) -> int:
+        """The internal step count of `advance` after a model's own accuracy rule (the full
+        model's excited-body rule, vibration.py); n otherwise."""
+        return n
 
     def _atomic(self, Mz: float, dt: float, n: int, t_end: float):
         start = self.get_state()

@@ -44,8 +44,10 @@ def test_spin_100_rad_s_for_100_revolutions(gravity, dt):
     if not gravity:
         assert abs(m.angular_momentum() - L0) <= 1e-12 * abs(L0)   # no torque: exact
     # the centrifugal stretch is bounded and of the expected size (≈ ω² ℓ / g × gravity sag)
-    # measured 1.1e-6 … 1.1e-5 m over the four cases (was < 1e-4)
-    assert 0.0 < np.max(np.abs(m.elastic_displacement())) < 2.2e-5
+    # measured 1.1e-6 … 1.1e-5 m over the four cases (was < 1e-4); 4.0e-7 … 4.1e-5 m on the
+    # mesh with graded hinge-edge ends (sizing.HINGE_CORNER_ACROSS), the largest at dt 1e-3
+    # with gravity (a step near the first mode's period)
+    assert 0.0 < np.max(np.abs(m.elastic_displacement())) < 8.2e-5
 
 
 @pytest.mark.parametrize("dt", [1e-4, 1e-3, 1e-2, 0.1])
