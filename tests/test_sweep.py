@@ -174,12 +174,17 @@ def test_second_invocation_runs_nothing_new_and_extends(cluster, tmp_path, capsy
     assert (out / "runs.csv").read_bytes().startswith(before)
 
 
+# long enough that the sweep is still running when the first row appears: at 1 s a rigid run
+# takes ~20 ms, and on a loaded machine all 16 finished between two polls (CI, 2026-12-17)
+T_END_CTRL_C = "10"
+
+
 def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
     """SIGINT to the command's process group (what Ctrl-C in a terminal does, workers included)
     once a run is recorded: exit 130, no traceback, the rows stay and a re-run completes."""
     out = tmp_path / "int"
     args = [sys.executable, "-m", "controllers.sweep", "--fmu", built_fmu(), "--no-progress",
-            "--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end", "1",
+            "--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end", T_END_CTRL_C,
             "--workers", "2", "--out", str(out)]
     proc = subprocess.Popen(args, cwd=REPO, env=env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -195,8 +200,8 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
     assert "interrupted by Ctrl-C" in stderr and "Traceback" not in stderr, stderr
     kept = rows(out)
     assert 1 <= len(kept) < 16 and {r["status"] for r in kept} == {"completed"}
-    again = sweep("--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end", "1",
-                  "--serial", "--out", str(out))
+    again = sweep("--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end",
+                  T_END_CTRL_C, "--serial", "--out", str(out))
     assert again.returncode == 0 and f"skipped {len(kept)};" in again.stdout
     assert len(rows(out)) == 16
 
