@@ -36,7 +36,8 @@ from suzuki4 on soft_torque's default mesh: 0.005 / 0.0033 / 0.0025 / 0.0017 s a
 Against the converged references (twice-finer mesh): soft_torque 9.6e-3 -> 4.1e-5 rad at ~5x the
 cost, slender_2mm_torque 3.1e-4 -> 4.8e-5 at ~0.7x (the refined steps converge without the
 default step's rejections). With EXCITED_COUPLING at 1e-3 the rule also refines 10 % of
-slender_torque's steps (+50 % cost, θ unchanged at 5.8e-5) and 5 of very_soft's 200.
+slender_torque's steps (+30-50 % cost, θ unchanged at 5.8e-5) and 5 of very_soft's 200
+(benchmarks/results/excited_rule.md: every scene with the rule on and off).
 
 Bodies whose cantilever estimate of the first frequency (beam.py, 4-6x below the pinned body's
 Ω₁ on the scenes) exceeds GATE_OMEGA skip the check and never compute the mode: the steel
