@@ -186,8 +186,12 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
     args = [sys.executable, "-m", "controllers.sweep", "--fmu", built_fmu(), "--no-progress",
             "--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end", T_END_CTRL_C,
             "--workers", "2", "--out", str(out)]
+    # a terminal starts the command with SIGINT at its default; this process's disposition
+    # (an ignored SIGINT is inherited through exec) must not decide the test
+    inherited = signal.getsignal(signal.SIGINT)
     proc = subprocess.Popen(args, cwd=REPO, env=env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline and proc.poll() is None:
         if (out / "runs.csv").exists() and len((out / "runs.csv").read_text().splitlines()) > 1:
@@ -195,7 +199,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
         time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stdout + stderr
+    assert proc.returncode == 130, f"SIGINT in the test process: {inherited!r}\n" + stdout + stderr
     assert "LocalCluster of 2 single-threaded worker processes" in stdout  # its own cluster
     assert "interrupted by Ctrl-C" in stderr and "Traceback" not in stderr, stderr
     kept = rows(out)
