@@ -22,8 +22,9 @@ Each iteration is one vectorized residual (elastic.py), one back-substitution an
 rotations, accelerated by Anderson mixing of the last updates (`AndersonHistory`); the
 predictor carries the last stage's co-rotated deformation rate on. An iteration not converged
 after `refresh_after` iterations refreshes the tangent at the iterate, after `full_after` it
-switches to full Newton. A
-step whose Newton iteration fails is retried as two half steps, recursively; when that also
+switches to full Newton (the exact tangent, tangent.py); one that runs away (newton.DIVERGED)
+goes back to its best iterate and on in full Newton, whose updates are cut back until the
+residual decreases. A step whose Newton iteration fails is retried as two half steps, recursively; when that also
 fails, `NewtonFailure` is raised with the state unchanged.
 """
 from __future__ import annotations
@@ -47,8 +48,9 @@ from .material import NeoHookean
 from .modes import ModalBasis, compute_basis
 from .params import PendulumParams
 from .rigid import RigidProperties
-from .newton import (AUTO_YOSHIDA_TURN, AUTO_YOSHIDA_UP_TO, SCHEMES, TOL_ENERGY,  # noqa: F401
-                     TOL_FLOOR, TOL_REL, G_SCALE, AndersonHistory, SolverOptions)
+from .newton import (AUTO_YOSHIDA_TURN, AUTO_YOSHIDA_UP_TO, DIVERGED,  # noqa: F401
+                     LINE_SEARCH_HALVINGS, SCHEMES, TOL_ENERGY, TOL_FLOOR, TOL_REL, G_SCALE,
+                     AndersonHistory, SolverOptions)
 from .stepping import COMPOSITIONS, SteppedModel, check_initial
 from .stress import FieldOutputs
 from .tangent import CorotatedTangent, ExactTangent
@@ -111,7 +113,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         self.ops = assemble(self.mesh, self.p)
         self.stats = {"steps": 0, "stages": 0, "newton_iterations": 0, "rejections": 0,
                       "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0,
-                      "excited_steps": 0}
+                      "excited_steps": 0, "newton_restarts": 0, "line_search_cuts": 0}
         self.vibration = FirstModeMonitor(self)
         self._excited = False
         self._build_spaces()
@@ -341,19 +343,36 @@ class FullPendulum(SteppedModel, FieldOutputs):
         torque_on = self.p.follower and Mz != 0.0
         full, last = False, math.inf
         history = AndersonHistory(opt.anderson)
+        best_energy, best_u = math.inf, None  # the quasi-Newton iterate with the least error
+        residual = None  # the residual's (geo_rot, xMx) when the line search left it at self._u
         for it in range(1, opt.max_iter + 1):
-            geo_rot, xMx = self._residual(c, Mv, f_const, torque_on)
+            if residual is None:
+                residual = self._residual(c, Mv, f_const, torque_on)
+            geo_rot, xMx = residual
+            residual = None
             if full:
                 dun, sigma = self._full_newton_update(c), 1.0
                 energy = abs(float(self._tmp.FV().NumPy() @ dun))
             else:
                 dun, sigma, energy = self._quasi_newton_update(st, dt, c * xMx)
+            self.stats["newton_iterations"] += 1
+            if not full and best_u is not None and \
+                    not (energy < DIVERGED * best_energy and np.all(np.isfinite(dun))):
+                self._u[:] = best_u  # runs away: full Newton from the best iterate (newton.py)
+                full, last = True, math.inf
+                self.stats["full_newton_steps"] += 1
+                self.stats["newton_restarts"] += 1
+                continue
             if not np.all(np.isfinite(dun)):
                 raise NewtonFailure("non-finite Newton update")
+            if not full and energy < best_energy:
+                best_energy, best_u = energy, self._u.copy()
             err = float(np.max(np.abs(dun[:nV])))
             before = None if full else self._u.copy()
-            self._apply_update(self._u, dun, sigma)
-            self.stats["newton_iterations"] += 1
+            if full and err >= self.tol_u:
+                residual = self._line_search(dun, c, Mv, f_const, torque_on)
+            else:
+                self._apply_update(self._u, dun, sigma)
             verdict = self._convergence(it, err, last, full, energy)
             if verdict == "converged":
                 return geo_rot
@@ -370,6 +389,33 @@ class FullPendulum(SteppedModel, FieldOutputs):
             last = err
         raise NewtonFailure(f"Newton did not converge in {opt.max_iter} iterations "
                             f"(|du| = {err:.3e} m)")
+
+    def _line_search(self, dun, c, Mv, f_const, torque_on):
+        """u ← u − λ dun with the largest λ = 2⁻ᵏ, k ≤ LINE_SEARCH_HALVINGS, whose residual is
+        finite and smaller in norm, or else the λ whose residual is least; returns that
+        residual's (geo_rot, xMx), left in self._tmp for the next iteration. NewtonFailure when
+        no λ gives a finite residual (every trial inverts an element)."""
+        r0 = float(np.linalg.norm(self._tmp.FV().NumPy()))
+        start = self._u.copy()
+        lam, best = 1.0, (math.inf, None)
+        for _ in range(LINE_SEARCH_HALVINGS + 1):
+            self._u[:] = start
+            self._apply_update(self._u, lam * dun)
+            out = self._residual(c, Mv, f_const, torque_on)
+            r = float(np.linalg.norm(self._tmp.FV().NumPy()))
+            if math.isfinite(r) and r <= (1.0 - 1e-4 * lam) * r0:
+                return out
+            if r < best[0]:
+                best = (r, lam)
+            lam *= 0.5
+            self.stats["line_search_cuts"] += 1
+        if best[1] is None:
+            self._u[:] = start
+            raise NewtonFailure(f"every full-Newton trial step inverts an element (residual "
+                                f"norm {r0:.3e} N)")
+        self._u[:] = start
+        self._apply_update(self._u, best[1] * dun)
+        return self._residual(c, Mv, f_const, torque_on)
 
     def _residual(self, c: float, Mv: np.ndarray, f_const: np.ndarray, torque_on: bool):
         """Residual of the step at the iterate self._u into self._tmp; returns (the geometric

@@ -33,6 +33,20 @@ TOL_FLOOR = 1e-10
 # iterations there and none on the steel default (benchmarks/results/stability_subset.md)
 TOL_ENERGY = 1e-10
 G_SCALE = 9.81
+# Safeguards of a Newton iteration that goes wrong (a converging one never meets them, so the
+# steel body's bits do not depend on them). A quasi-Newton update whose error estimate rᵀA⁻¹r
+# exceeds DIVERGED times the least one of the stage (or is not finite) sends the iteration back
+# to that best iterate and on in full Newton: on the slender rods the reference tangent can
+# run away from a predictor millimetres off (an unresolved vibration), and full Newton from
+# the wandered iterate then diverged too (slender_2mm_hold: 118 rejected steps per simulated
+# second; slender_torque: one, at t = 0.77 s). 10 against 100: slender_torque's step at 0.77 s
+# is rescued only by 10 (its estimate rose 83x), and the holds take 10-15 % fewer iterations.
+# A full-Newton update is halved up to LINE_SEARCH_HALVINGS times until the residual norm
+# decreases (else the least residual of those tried is taken): from far away a full step can
+# invert the small elements at the hinge corners. Failing the stage when no cut decreases it
+# instead stopped very_soft_torque at 0.78 s (without the line search: at 1.12 s).
+DIVERGED = 10.0
+LINE_SEARCH_HALVINGS = 6
 SCHEMES = ("em2", "yoshida4", "suzuki4", "auto")
 
 

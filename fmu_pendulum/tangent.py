@@ -12,8 +12,10 @@ same matrix and continues bit for bit.
 from __future__ import annotations
 
 import numpy as np
-from ngsolve import BilinearForm, GridFunction, Id, InnerProduct, Grad, Parameter, Variation, ds, dx
+from ngsolve import (BilinearForm, GridFunction, Grad, Id, IfPos, InnerProduct, Parameter,
+                     Variation, ds, dx)
 
+from . import elastic
 from .geometry import HINGE
 
 from .corotation import perp
@@ -69,14 +71,24 @@ class CorotatedTangent:
 
 class ExactTangent:
     """The exact, non-symmetric tangent of the energy-momentum residual (full-Newton fallback):
-    h ∫ F_mid S(C_avg) : ∇w dx, the inertia c ρh u·w, the hinge rows and the follower
+    h ∫ F_mid S_algo : ∇w dx (elastic.py), the inertia c ρh u·w, the hinge rows and the follower
     traction, linearized at the iterate and factorized with UMFPACK."""
 
     def __init__(self, fes, p, material, rules, hinge_form, u_old, compile_cf, t_follow=None):
         (u, _, _), (w, _, _) = fes.TnT()
         Fn1, Fn = Id(2) + Grad(u), Id(2) + Grad(u_old)
-        C_avg = 0.5 * (Fn1.trans * Fn1 + Fn.trans * Fn)
-        P = (Id(2) + 0.5 * (Grad(u) + Grad(u_old))) * material.pk2(C_avg)
+        C, Cn = Fn1.trans * Fn1, Fn.trans * Fn
+        C_avg = 0.5 * (C + Cn)
+        S = material.pk2(C_avg)
+        # with the discrete-gradient correction of elastic.py where it applies: without it the
+        # tangent was 10-25 % off the residual's derivative on the very soft body (finite
+        # differences along the update), and full Newton converged linearly or not at all
+        dC = C - Cn
+        dc2 = InnerProduct(dC, dC)
+        on = IfPos(dc2 - elastic._DC2_MIN, 1.0, 0.0)
+        alpha = 2.0 * (material.energy(C) - material.energy(Cn) - 0.5 * InnerProduct(S, dC)) \
+            / (on * dc2 + (1.0 - on))
+        P = (Id(2) + 0.5 * (Grad(u) + Grad(u_old))) * (S + on * alpha * dC)
         self.fes = fes
         self._c_mass = Parameter(1.0)  # 2/dt²
         self._a = BilinearForm(fes)
