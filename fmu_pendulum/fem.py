@@ -345,6 +345,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         history = AndersonHistory(opt.anderson)
         best_energy, best_u = math.inf, None  # the quasi-Newton iterate with the least error
         residual = None  # the residual's (geo_rot, xMx) when the line search left it at self._u
+        restarted = False
         for it in range(1, opt.max_iter + 1):
             if residual is None:
                 residual = self._residual(c, Mv, f_const, torque_on)
@@ -359,7 +360,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
             if not full and best_u is not None and \
                     not (energy < DIVERGED * best_energy and np.all(np.isfinite(dun))):
                 self._u[:] = best_u  # runs away: full Newton from the best iterate (newton.py)
-                full, last = True, math.inf
+                full, last, restarted = True, math.inf, True
                 self.stats["full_newton_steps"] += 1
                 self.stats["newton_restarts"] += 1
                 continue
@@ -375,6 +376,10 @@ class FullPendulum(SteppedModel, FieldOutputs):
                 self._apply_update(self._u, dun, sigma)
             verdict = self._convergence(it, err, last, full, energy)
             if verdict == "converged":
+                if restarted:  # the reference tangent ran away: the next stages get one here
+                    self._u_tan = rotate_by(self._X + self._u[:nV],
+                                            -self._proxy_angle(self._u)) - self._X
+                    self.stats["tangent_refreshes"] += 1
                 return geo_rot
             if verdict == "refresh":  # the deformation has moved away from the tangent's
                 self._u_tan = rotate_by(self._X + self._u[:nV], -self._proxy_angle(self._u)) \

@@ -41,6 +41,9 @@ G_SCALE = 9.81
 # the wandered iterate then diverged too (slender_2mm_hold: 118 rejected steps per simulated
 # second; slender_torque: one, at t = 0.77 s). 10 against 100: slender_torque's step at 0.77 s
 # is rescued only by 10 (its estimate rose 83x), and the holds take 10-15 % fewer iterations.
+# The stage then hands the next ones a tangent refreshed at its solution: without that the
+# very soft body held at π/2 (sag ~0.1 m) went to full Newton on every stage (84 s per simulated
+# second against 32 with it, 0.3 s measured; 46 before the safeguard, with 4 rejected steps).
 # A full-Newton update is halved up to LINE_SEARCH_HALVINGS times until the residual norm
 # decreases (else the least residual of those tried is taken): from far away a full step can
 # invert the small elements at the hinge corners. Failing the stage when no cut decreases it
