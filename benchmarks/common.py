@@ -20,6 +20,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
+# the benchmarks (and their worker subprocesses, which import this module first) measure this
+# checkout's fmu_pendulum, not whatever the editable install points at: a fresh clone's
+# `.ci/run` repoints that install to the clone
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
 
 
 def cpu_model() -> str:

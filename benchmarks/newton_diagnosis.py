@@ -30,10 +30,11 @@ import time
 from pathlib import Path
 
 
-from fmu_pendulum.corotation import rotate_by
-from fmu_pendulum.fem import FullPendulum, SolverOptions
-from fmu_pendulum.params import PendulumParams
-from pendulum_lab.flex_scenes import H, SCENES, hold_law
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout's package
+from fmu_pendulum.corotation import rotate_by  # noqa: E402
+from fmu_pendulum.fem import FullPendulum, SolverOptions  # noqa: E402
+from fmu_pendulum.params import PendulumParams  # noqa: E402
+from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 DEFAULT_SCENES = ("steel_torque", "soft_torque", "slender_torque", "slender_2mm_torque")
