@@ -386,10 +386,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "experiment shows the FEM in the loop), reduced (the FMU's default, "
                           "much cheaper: README, Benchmarks), rigid")
     fmu.add_argument("--order", type=int, help="FMU parameter order, polynomial order")
-    fmu.add_argument("--scheme", default="yoshida4",
-                     help="FMU parameter scheme (em2, yoshida4, suzuki4); yoshida4 by default "
-                          "here, the cheaper composition when the communication step (0.01 s) "
-                          "is below dt_max")
+    fmu.add_argument("--scheme",
+                     help="FMU parameter scheme (auto, em2, yoshida4, suzuki4); the FMU's "
+                          "default auto picks the cheapest composition accurate enough per "
+                          "step (README, \"The full model's integrator\")")
     fmu.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                      help="any FMU parameter, repeatable (e.g. --param theta0=0.1 "
                           "--param gravity=false)")

@@ -38,7 +38,7 @@ import numpy as np
 from ngsolve import (BilinearForm, Cof, FESpace, GridFunction, Grad, Id, InnerProduct,
                      NumberSpace, Parameter, ds, specialcf)
 
-from .beam import static_deflection
+from .beam import cantilever_frequency, static_deflection
 from .corotation import perp, rotate_by, rotate_exactly, rotate_with_pair, unwrap
 from .elastic import ElasticForce
 from .errors import StepFailure
@@ -50,7 +50,7 @@ from .params import PendulumParams
 from .rigid import RigidProperties
 from .newton import (AUTO_YOSHIDA_TURN, AUTO_YOSHIDA_UP_TO, DIVERGED,  # noqa: F401
                      LINE_SEARCH_HALVINGS, SCHEMES, TOL_ENERGY, TOL_FLOOR, TOL_REL, G_SCALE,
-                     AndersonHistory, SolverOptions)
+                     PREDICT_REFLECT, AndersonHistory, SolverOptions, midpoint_suffices)
 from .stepping import COMPOSITIONS, SteppedModel, check_initial
 from .stress import FieldOutputs
 from .tangent import CorotatedTangent, ExactTangent
@@ -78,12 +78,14 @@ class FEMState:
     u_tan: np.ndarray | None = None   # co-rotated displacement of the Newton tangent (None: 0)
     du_bar: np.ndarray | None = None  # co-rotated displacement rate of the last stage [m/s]
     excited: bool = False  # the last advance() ran under the excited-body rule (vibration.py)
+    dt_last: float = 0.0   # the last stage's step [s]: dt_last·du_bar is its co-rotated increment
 
     def copy(self) -> "FEMState":
         def c(a):
             return None if a is None else a.copy()
         return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last,
-                        self.work, self.geo_rot, c(self.u_tan), c(self.du_bar), self.excited)
+                        self.work, self.geo_rot, c(self.u_tan), c(self.du_bar), self.excited,
+                        self.dt_last)
 
 
 class FullPendulum(SteppedModel, FieldOutputs):
@@ -115,7 +117,9 @@ class FullPendulum(SteppedModel, FieldOutputs):
                       "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0,
                       "excited_steps": 0, "newton_restarts": 0, "line_search_cuts": 0}
         self.vibration = FirstModeMonitor(self)
+        self._omega_estimate = cantilever_frequency(self.p)  # ≤ the first elastic one [rad/s]
         self._excited = False
+        self._omega_of, self._omega = None, 0.0  # `omega` of the state object _omega_of
         self._build_spaces()
         self._build_forms()
         self._precompute_vectors()
@@ -166,7 +170,8 @@ class FullPendulum(SteppedModel, FieldOutputs):
     def _precompute_vectors(self):
         ops, p = self.ops, self.p
         self._X = ops.X                      # reference positions
-        self._M = ops.M
+        self._M = ops.M.copy()  # without the stored zeros of the x-y coupling blocks (half
+        self._M.eliminate_zeros()  # its entries): the same products, bit for bit, at half the work
         self._MX = ops.M @ ops.X
         self._s_vec, self._c_vec = ops.s_vec, ops.c_vec
         self._c0 = float(ops.X @ self._MX)
@@ -224,8 +229,12 @@ class FullPendulum(SteppedModel, FieldOutputs):
     @property
     def omega(self) -> float:
         """Rigid proxy angular velocity L/I about the pivot [rad/s]."""
-        xc = self._X + self._state.u[: self.nV]
-        return self._angular_momentum(xc, self._state.v) / float(xc @ (self._M @ xc))
+        st = self._state
+        if self._omega_of is not st:  # states are replaced, never changed in place
+            xc = self._X + st.u[: self.nV]
+            self._omega = self._angular_momentum(xc, st.v) / float(xc @ (self._M @ xc))
+            self._omega_of = st
+        return self._omega
 
     @property
     def alpha(self) -> float:
@@ -268,7 +277,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
             return n
         q = self.vibration.coupling(self._state, self.omega,
                                     float(self.rigid.alpha(self.theta, Mz)), Mz, H / n,
-                                    self._composition(H / n))
+                                    self._composition(H / n, Mz))
         if q <= (EXCITED_RELEASE if self._state.excited else EXCITED_COUPLING):
             return n
         self._excited = True
@@ -282,7 +291,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
     def _step_halving(self, Mz, dt, halvings):
         saved = self._state.copy()
         try:
-            for gamma in self._composition(dt):
+            for gamma in self._composition(dt, Mz):
                 self._solve_step(Mz, gamma * dt)
         except NewtonFailure:
             if halvings <= 0:
@@ -292,12 +301,20 @@ class FullPendulum(SteppedModel, FieldOutputs):
             self._step_halving(Mz, dt / 2, halvings - 1)
             self._step_halving(Mz, dt / 2, halvings - 1)
 
-    def _composition(self, dt: float):
+    def _composition(self, dt: float, Mz: float):
+        """The stage fractions of the internal step dt [s] under the held torque Mz [N m];
+        "auto" (newton.py): Suzuki's 5 stages while excited, above AUTO_YOSHIDA_UP_TO or a
+        turn of AUTO_YOSHIDA_TURN, else the midpoint rule alone where its error on the rigid
+        proxy stays within EM2_BUDGET, else Yoshida's 3."""
         scheme = self.opt.scheme
         if scheme == "auto":
-            slow = abs(dt) <= AUTO_YOSHIDA_UP_TO and abs(self.omega * dt) <= AUTO_YOSHIDA_TURN \
-                and not self._excited
-            scheme = "yoshida4" if slow else "suzuki4"
+            om = self.omega
+            if self._excited or abs(dt) > AUTO_YOSHIDA_UP_TO or abs(om * dt) > AUTO_YOSHIDA_TURN:
+                scheme = "suzuki4"
+            elif midpoint_suffices(self.rigid, self.theta, om, Mz, dt):
+                scheme = "em2"
+            else:
+                scheme = "yoshida4"
         return COMPOSITIONS[scheme]
 
     def _solve_step(self, Mz: float, dt: float):
@@ -315,13 +332,21 @@ class FullPendulum(SteppedModel, FieldOutputs):
     def _predict(self, st: FEMState, Mz: float, dt: float):
         """Initial iterate: the last configuration rotated rigidly about the pivot by the rigid
         Taylor increment, mapped through the midpoint rule's rotation kinematics (a rotation by
-        ω·dt becomes 2·atan(ω·dt/2))."""
+        ω·dt becomes 2·atan(ω·dt/2)), with the elastic part extrapolated: on a body whose
+        modes the stage does not resolve (cantilever estimate of the first one times |dt| at
+        least newton.PREDICT_REFLECT) the midpoint rule reflects every mode about its
+        quasi-static state (q_n+1 − q_s ≈ −(q_n − q_s) for Ω|dt| ≫ 1), so the iterate starts
+        from the configuration before the last stage (q_s taken as the last stage's mid-point);
+        otherwise the last stage's co-rotated elastic rate is carried on."""
         nV, u, uo = self.nV, self._u, self._u_old
         om = self.omega
         dth = 2.0 * math.atan(0.5 * self.rigid.taylor_increment(st.theta, om, Mz, dt))
         xo = self._X + uo[:nV]
-        if st.du_bar is not None:  # the last stage's co-rotated elastic rate, carried on
-            xo = xo + dt * rotate_by(st.du_bar, st.theta)
+        if st.du_bar is not None:
+            if self._omega_estimate * abs(dt) >= PREDICT_REFLECT:
+                xo = xo - st.dt_last * rotate_by(st.du_bar, st.theta)
+            else:
+                xo = xo + dt * rotate_by(st.du_bar, st.theta)
         u[:nV] = rotate_by(xo, dth) - self._X
         u[nV:] = uo[nV:]
 
@@ -506,7 +531,7 @@ class FullPendulum(SteppedModel, FieldOutputs):
         du_bar = (rotate_by(self._X + u[:nV], -theta_new)
                   - rotate_by(self._X + uo[:nV], -st.theta)) / dt
         self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot,
-                               self._u_tan, du_bar, self._excited)
+                               self._u_tan, du_bar, self._excited, dt)
 
     # ------------------------------------------------------------------ helpers
     def _apply_update(self, u, du, sigma=1.0):

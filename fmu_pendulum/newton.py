@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .stepping import DTHETA_MAX
+from .stepping import COMPOSITIONS, DTHETA_MAX
 from .vibration import EXCITED_DT
 
 # "auto": the cheaper composition that keeps θ within 1e-4 rad on the benchmark scenes for the
@@ -20,6 +20,34 @@ AUTO_YOSHIDA_UP_TO = 0.015
 # this rule at 0.08 / 0.07 / 0.06 rad: 1.8e-4 / 1.0e-4 / 5.5e-5, Suzuki alone 7.8e-6. The
 # steel swing from π/2 (ω up to 6.5 rad/s) goes from 3.3e-5 to 1.5e-6 at ~1.4× the cost.
 AUTO_YOSHIDA_TURN = 0.06
+# ... and the midpoint rule alone (one stage instead of three) where it is accurate enough: its
+# error against Yoshida's over the step on the rigid proxy (rigid.midpoint_step), |δθ| + T |δω|
+# with T = EM2_HORIZON, times the steps in T, within EM2_BUDGET [rad]. A held or slowly moving
+# body meets it (the closed-loop holds at π/2: em2 on every step, θ 1.6e-8 rad off the
+# converged solution as with Yoshida, at a third of the stages); a swing does not.
+EM2_BUDGET = 1e-5
+EM2_HORIZON = 1.0
+
+
+def midpoint_suffices(rigid, theta: float, omega: float, Mz: float, dt: float) -> bool:
+    """Whether the midpoint rule's error over the step dt [s] from (θ [rad], ω [rad/s]) under
+    Mz [N m], estimated on the rigid proxy `rigid` (RigidProperties), is within EM2_BUDGET."""
+    th2, w2 = rigid.midpoint_step(theta, omega, Mz, dt)
+    th4, w4 = rigid.midpoint_step(theta, omega, Mz, dt, COMPOSITIONS["yoshida4"])
+    local = abs(th2 - th4) + EM2_HORIZON * abs(w2 - w4)
+    return local * EM2_HORIZON <= EM2_BUDGET * abs(dt)
+
+
+# The predictor's elastic part (fem._predict): reflected about the last stage's mid-point where
+# the cantilever estimate of the first elastic frequency times |dt| is at least this, the last
+# stage's rate carried on below. For the midpoint rule a mode of frequency Ω turns by
+# φ = 2 atan(Ω|dt|/2) per stage; reflection is the better guess for φ > π/2 (Ω|dt| > 2), and
+# the estimate is 4-6x below the pinned body's Ω₁, so the reflection is taken only where
+# Ω₁|dt| ≳ 8 (its error there ~16/(Ω₁ dt)² of the vibration). The steel default at 0.01 s
+# (estimate 1,400 rad/s): the main job's PID loop 3.29 -> 2.03 Newton iterations per stage.
+PREDICT_REFLECT = 2.0
+
+
 # Newton tolerance: the displacement error left is a fixed fraction of the body's elastic
 # deflection scale (it sets the energy balance and the stress accuracy), never below the floor
 # (which holds for the steel default: 1e-10 m); TOL_REL from the flexible scenes' energy balance

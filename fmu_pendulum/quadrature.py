@@ -51,6 +51,8 @@ class QuadratureGradient:
         self.nq = nq
         self.G = (sp.diags(np.tile(1.0 / self.weights, 4)) @ weighted).tocsr()
         self.GtW = weighted.T.tocsr()
+        self.GtW.eliminate_zeros()  # NGSolve's pattern stores both components per block (half
+        # of it zeros; G lost them in the product above): the same sums, bit for bit
 
     def gradient(self, u) -> np.ndarray:
         """∇u at the points, shape (4, nq): rows ∂x u_x, ∂y u_x, ∂x u_y, ∂y u_y."""

@@ -54,6 +54,30 @@ class RigidProperties:
         """Kinetic plus gravity energy, zero of potential at the pivot height [J]."""
         return 0.5 * self.inertia * omega ** 2 - self.mass * self.g * self.l_com * np.cos(theta)
 
+    def midpoint_step(self, theta: float, omega: float, Mz: float, dt: float,
+                      gammas=(1.0,)) -> tuple[float, float]:
+        """(θ, ω) after dt [s] of the full model's energy–momentum step on this rigid body,
+        composed with the stage fractions `gammas`. Per stage h the body turns by
+        Δ = 2·atan(h ω̄ / 2) (the midpoint rule's rotation kinematics, fem.py's predictor) and
+        ω₁ = ω₀ + h α_mid, where the loads act on the chord mid-point configuration, the body
+        turned by Δ/2 and shrunk by cos(Δ/2): gravity's moment is m g ℓ cos(Δ/2) sin(θ + Δ/2)
+        and the follower drive's M cos²(Δ/2) (its traction turns with the shrunk edge). The
+        implicit Δ by fixed point (contraction h² k / 4, < 1e-3 at h = 0.02 on the steel
+        default, so three sweeps reach round-off)."""
+        k = self.mass * self.g * self.l_com / self.inertia
+        a_drive = Mz / self.inertia
+
+        def rate(half):
+            c = math.cos(half)
+            return omega + h * (a_drive * c * c - k * c * math.sin(theta + half))
+        for g in gammas:
+            h = g * dt
+            half = math.atan(0.5 * h * omega)
+            for _ in range(3):
+                half = math.atan(0.25 * h * (omega + rate(half)))
+            theta, omega = theta + 2.0 * half, rate(half)
+        return theta, omega
+
     def taylor_increment(self, theta: float, omega: float, Mz: float, dt: float) -> float:
         """Δθ [rad] over dt [s] under the held torque Mz [N m], Taylor series to dt⁴."""
         k = self.mass * self.g * self.l_com / self.inertia

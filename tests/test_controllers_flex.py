@@ -149,7 +149,7 @@ def test_no_scene_is_todays_experiment():
     assert cfg.scene == "steel" and not cfg.flexible and cfg.record == ()
     assert (cfg.controllers, cfg.setpoint, cfg.duration, cfg.h, cfg.u_max, cfg.settle_time) == \
         (("pid", "lqr"), math.pi / 2, 5.0, 0.01, None, 2.0)
-    assert cfg.fmu_params == {"fidelity": "full", "scheme": "yoshida4"}
+    assert cfg.fmu_params == {"fidelity": "full"}  # the FMU's default scheme, auto
     assert parse("--scene", "steel").__dict__ == cfg.__dict__
 
 

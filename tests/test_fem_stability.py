@@ -80,13 +80,17 @@ def test_spin_up_energy_balance():
     # tolerance, another converged iterate); requirement 1e-6
     assert abs(e["total"] - e0 - e["work"]) <= 6.6e-7 * e["work"]
     # the follower moment at the midpoint configuration is M cos²(Δθ/2): at 45 rad/s and
-    # dt 0.01 (Δθ ≈ 0.45 rad per step) measured |L − M t|/(M t) = 2.3e-3
+    # dt 0.01 (Δθ ≈ 0.45 rad per step, Suzuki's composition) measured |L − M t|/(M t) = 4.0e-5
+    # (2.3e-3 with Yoshida's, before the auto scheme took Suzuki's above a turn of 0.06 rad)
     d10 = abs(m.angular_momentum() - 2.0) / 2.0
     m, _ = _spin_up(0.005)
     d05 = abs(m.angular_momentum() - 2.0) / 2.0
     print(f"spin-up: d10 {d10:.3e}, d05 {d05:.3e}, ratio {d10 / d05:.2f}")
-    assert d10 < 4.5e-3  # measured 2.3e-3 (was 1e-2)
-    assert d05 < d10 / 10  # fourth order gives 16; measured 14.0 (was 8)
+    assert d10 < 8e-5  # measured 3.97e-5
+    # fourth order gives 16 asymptotically; at these turns per step measured 9.6, also with the
+    # Newton iteration converged to 1e-12 m (9.61: the ratio is the scheme's, not the solver's);
+    # second order would give 4
+    assert d05 < d10 / 8
 
 
 def test_advance_refines_internal_steps_for_fast_rotation():
