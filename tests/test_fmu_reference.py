@@ -7,11 +7,11 @@ H 0.01) through the same driver (drivers/reference.py: fmpy.simulate_fmu in a fr
 Every column must agree within the atol in <fidelity>_settings.json: the larger of 100× the
 round-off sensitivity and 50× the spread over OpenBLAS kernels, both measured by
 `make_references.py --sensitivity` (θ0 + 1e-15 rad, Mz × (1 + 2^-52), OPENBLAS_CORETYPE;
-reruns are bit-identical), e.g. θ 2e-12 rad for full (sensitivity 1.65e-14), 2e-13 reduced,
+reruns are bit-identical), e.g. θ 3e-12 rad for full (sensitivity 2.1e-14), 2e-13 reduced,
 1e-13 rigid. The kernel spread is what another CPU changes: the reduced energy written on the
 reference machine is 7.6e-13 J off on an AMD EPYC, within its 9e-12 J. A 1e-3 change of ρ or
-g moves θ by 7e-4 and 2e-3 rad; a 1e-3 change of E moves the full model's θ by 1.0e-9 rad (500×
-its tolerance) and its energy by 4.5e-8 J (4.5×), the reduced model's θ by 4.6e-8 rad; the
+g moves θ by 7e-4 and 2e-3 rad; a 1e-3 change of E moves the full model's θ by 1.0e-9 rad (330×
+its tolerance) and its energy by 4.5e-8 J (2.2×), the reduced model's θ by 4.6e-8 rad; the
 rigid ODE has no E.
 
 A failure here means the numbers changed. If the change is intended (a new Newton rule, mesh,

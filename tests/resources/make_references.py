@@ -71,11 +71,11 @@ def _tol(atol, s, k, e, r, g):
 TOLERANCES: dict[str, dict[str, dict]] = {
     "full": {  # sensitivity set by the Newton tolerance (energy, stress: the elastic state)
         "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
-        "theta": _tol(2e-12, "1.65e-14 rad", "2.0e-14", "1.0e-9", "7.2e-4", "2.2e-3"),
-        "omega": _tol(2e-11, "1.43e-13 rad/s", "1.2e-13", "1.3e-8", "4.7e-3", "1.6e-2"),
-        "alpha": _tol(6e-11, "5.65e-13 rad/s2", "7.8e-13", "3.0e-8", "3.9e-2", "1.1e-1"),
-        "energy": _tol(1e-8, "1.01e-10 J", "1.5e-10", "4.5e-8", "2.1e-3", "1.9e-3"),
-        "sigma_vm_max": _tol(20.0, "0.142 Pa (of 3.6e6)", "0.26", "1.7e3", "2.0e3", "1.9e3"),
+        "theta": _tol(3e-12, "2.12e-14 rad", "2.0e-14", "1.0e-9", "7.2e-4", "2.2e-3"),
+        "omega": _tol(2e-11, "1.15e-13 rad/s", "1.4e-13", "1.3e-8", "4.7e-3", "1.6e-2"),
+        "alpha": _tol(6e-11, "5.33e-13 rad/s2", "7.3e-13", "3.0e-8", "3.9e-2", "1.1e-1"),
+        "energy": _tol(2e-8, "1.38e-10 J", "1.9e-10", "4.5e-8", "2.1e-3", "1.9e-3"),
+        "sigma_vm_max": _tol(25.0, "0.201 Pa (of 3.6e6)", "0.28", "1.7e3", "2.0e3", "1.9e3"),
     },
     "reduced": {  # sigma_vm_max carries the undamped modal vibration: phase-sensitive
         "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
