@@ -2,15 +2,17 @@
 
     python build_fmu.py [--dest DIR]
 
-Only the package's *.py files are staged (no caches, no repository files), the slave module
-fmu_pendulum/fmu_slave.py becomes the FMU's entry module, and the archive's file list is
-checked against what the FMU may contain before the path is printed: every module the entry
-module reaches through package imports (e.g. fidelity -> reduced -> modes) must be in it.
+The package tree's *.py files are staged (no caches, no repository files), the slave module
+fmu_pendulum/fmu_slave.py becomes the FMU's entry module, the FMU's Python requirements go to
+resources/requirements.txt (what `pythonfmu deploy` installs into a host's Python), and the
+archive's file list is checked against what the FMU may contain before the path is printed:
+every module the entry module reaches through package imports must be in it.
 """
 from __future__ import annotations
 
 import argparse
 import ast
+import re
 import shutil
 import tempfile
 import zipfile
@@ -22,14 +24,36 @@ SLAVE = "fmu_slave.py"
 MODEL = "FEMPendulum"
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
            "canHandleVariableCommunicationStepSize": True}
+# the distributions the FMU's modules import (pythonfmu itself is embedded in the FMU); their
+# version specifiers are the project's own (pyproject.toml)
+FMU_REQUIREMENTS = ("ngsolve", "numpy", "scipy", "threadpoolctl")
+
+
+def package_files() -> list[Path]:
+    """The package's modules, relative to its folder (the slave module included)."""
+    return sorted(p.relative_to(PACKAGE) for p in PACKAGE.rglob("*.py")
+                  if "__pycache__" not in p.parts)
+
+
+def requirements() -> str:
+    """resources/requirements.txt: FMU_REQUIREMENTS with pyproject.toml's specifiers."""
+    text = (HERE / "pyproject.toml").read_text()
+    deps = re.search(r"^dependencies\s*=\s*\[(.*?)^\]", text, re.S | re.M).group(1)
+    specs = {re.split(r"[\[<>=!~ ]", d)[0]: d for d in re.findall(r'"([^"]+)"', deps)}
+    missing = [n for n in FMU_REQUIREMENTS if n not in specs]
+    if missing:
+        raise RuntimeError(f"pyproject.toml does not list {missing}")
+    return "".join(specs[n] + "\n" for n in FMU_REQUIREMENTS)
 
 
 def expected_files() -> set[str]:
     """Every path the .fmu must hold: the package, its entry module, pythonfmu, binaries."""
     import pythonfmu
     pyfmu = Path(pythonfmu.__file__).parent
-    files = {"modelDescription.xml", "resources/slavemodule.txt", f"resources/{SLAVE}"}
-    files |= {f"resources/fmu_pendulum/{p.name}" for p in PACKAGE.glob("*.py") if p.name != SLAVE}
+    files = {"modelDescription.xml", "resources/slavemodule.txt", f"resources/{SLAVE}",
+             "resources/requirements.txt"}
+    files |= {f"resources/fmu_pendulum/{p.as_posix()}" for p in package_files()
+              if p.as_posix() != SLAVE}
     files |= {f"resources/pythonfmu/{p.name}" for p in pyfmu.glob("*.py")}
     for lib in (pyfmu / "resources" / "binaries").rglob("*"):
         if lib.suffix in (".so", ".dll", ".dylib"):
@@ -37,65 +61,82 @@ def expected_files() -> set[str]:
     return files
 
 
-def package_imports(module: Path) -> set[str]:
-    """File names of the fmu_pendulum modules `module` imports (relative or absolute, also the
-    lazy imports inside functions)."""
+def module_file(dotted: str) -> Path | None:
+    """The file of a module of the package given by its dotted name, or None."""
+    parts = dotted.split(".")
+    if parts[0] != PACKAGE.name:
+        return None
+    base = PACKAGE.joinpath(*parts[1:])
+    for cand in (base.with_suffix(".py"), base / "__init__.py"):
+        if cand.is_file():
+            return cand
+    return None
+
+
+def package_imports(path: Path) -> set[Path]:
+    """The package's module files that the module at `path` imports (relative or absolute, also
+    the lazy imports inside functions), with the packages' __init__ files on the way."""
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    package = list(rel.parts[:-1]) if rel.name != "__init__" else list(rel.parts[:-1])
     names = set()
-    for node in ast.walk(ast.parse(module.read_text(), str(module))):
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.ImportFrom):
-            mod = node.module or ""
-            if node.level == 1:
-                parts = [mod] if mod else [a.name for a in node.names]  # from . import x
-            elif mod == PACKAGE.name:
-                parts = [a.name for a in node.names]                    # from fmu_pendulum import x
-            elif mod.startswith(PACKAGE.name + "."):
-                parts = [mod.split(".")[1]]
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
             else:
-                continue
+                mod = node.module or ""
+            names.add(mod)
+            names |= {f"{mod}.{a.name}" for a in node.names}
         elif isinstance(node, ast.Import):
-            parts = [a.name.split(".")[1] for a in node.names
-                     if a.name.startswith(PACKAGE.name + ".")]
-        else:
-            continue
-        names |= {f"{p.split('.')[0]}.py" for p in parts}
-    return names
+            names |= {a.name for a in node.names}
+    out = set()
+    for name in names:
+        parts = name.split(".")
+        for k in range(1, len(parts) + 1):  # the packages on the way are imported too
+            f = module_file(".".join(parts[:k]))
+            if f is not None:
+                out.add(f)
+    return out
 
 
 def required_modules() -> set[str]:
-    """Closure of the package imports from the entry module: what the FMU cannot run without."""
-    seen, todo = set(), [SLAVE]
+    """Closure of the package imports from the entry module: what the FMU cannot run without
+    (paths relative to the package folder)."""
+    seen, todo = set(), [PACKAGE / SLAVE]
     while todo:
-        name = todo.pop()
-        if name in seen:
+        path = todo.pop()
+        if path in seen:
             continue
-        seen.add(name)
-        path = PACKAGE / name
-        if not path.is_file():
-            raise RuntimeError(f"fmu_pendulum/{name} is imported by the FMU but does not exist")
+        seen.add(path)
         todo += sorted(package_imports(path) - seen)
-    return seen
+    return {p.relative_to(PACKAGE).as_posix() for p in seen}
 
 
 def build(dest: Path | str = HERE / "dist") -> Path:
+    """Build the FMU into the folder `dest`; returns the .fmu's path."""
     from pythonfmu import FmuBuilder
 
     dest = Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="fmu_stage_") as tmp:
         stage = Path(tmp) / "fmu_pendulum"
-        stage.mkdir()
-        for src in PACKAGE.glob("*.py"):
-            shutil.copy2(src, stage)
+        for rel in package_files():
+            (stage / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(PACKAGE / rel, stage / rel)
+        req = Path(tmp) / "requirements.txt"
+        req.write_text(requirements())
         # passing the script's own folder makes pythonfmu ship it as resources/fmu_pendulum/
         fmu = FmuBuilder.build_FMU(stage / SLAVE, dest=dest / f"{MODEL}.fmu",
-                                   project_files=[stage], **OPTIONS)
+                                   project_files=[stage, req], **OPTIONS)
     with zipfile.ZipFile(fmu) as z:
         names = set(z.namelist())
     expected = expected_files()
     if names != expected:
         raise RuntimeError(f"unexpected FMU content: extra {sorted(names - expected)}, "
                            f"missing {sorted(expected - names)}")
-    packaged = {n.rsplit("/", 1)[1] for n in names if n.startswith("resources/fmu_pendulum/")}
+    packaged = {n[len("resources/fmu_pendulum/"):] for n in names
+                if n.startswith("resources/fmu_pendulum/")}
     packaged.add(SLAVE)  # the entry module sits in resources/ itself
     missing = required_modules() - packaged
     if missing:

@@ -89,7 +89,7 @@ MODEL_LOOP = """
 import json, math, sys, time
 sys.path.insert(0, sys.argv[7])
 from fmu_pendulum.fidelity import DEFAULT_DT_MAX, make_model
-from fmu_pendulum.fem import SolverOptions
+from fmu_pendulum.full.options import SolverOptions
 from fmu_pendulum.params import PendulumParams
 _, fidelity, gravity, H, T, repeats = sys.argv[1:7]
 gravity, H, T, repeats = gravity == "1", float(H), float(T), int(repeats)

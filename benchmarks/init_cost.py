@@ -37,7 +37,7 @@ def worker(cfg: dict) -> dict:
     t0 = time.perf_counter()
     m.advance(0.0, 0.01, 0.01)
     t_step = time.perf_counter() - t0
-    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.body.geometry import make_mesh
     from ngsolve import VectorH1
     ndof = VectorH1(make_mesh(p), order=p.order).ndof + 2
     return {**cfg, "dofs": ndof, "estimate": est, "t_init": t_init, "rss_init_mb": rss_init,

@@ -75,7 +75,7 @@ def tip_deflection(model, op) -> float:
 
 def worker(cfg: dict) -> dict:
     from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions
-    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.body.geometry import make_mesh
     from fmu_pendulum.sizing import local_sizes
     over, theta0, torque, _ = STUDY_SCENES[cfg["scene"]]
     p = PendulumParams(**dict(over, maxh=cfg["maxh"], max_dofs=10 ** 6))

@@ -31,8 +31,8 @@ from pathlib import Path
 
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout's package
-from fmu_pendulum.corotation import rotate_by  # noqa: E402
-from fmu_pendulum.fem import FullPendulum, SolverOptions  # noqa: E402
+from fmu_pendulum.body.corotation import rotate_by  # noqa: E402
+from fmu_pendulum import FullPendulum, SolverOptions  # noqa: E402
 from fmu_pendulum.params import PendulumParams  # noqa: E402
 from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
 

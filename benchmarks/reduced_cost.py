@@ -12,7 +12,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, machine_info, write_csv  # noqa: E402
 from fmu_pendulum import FullPendulum, PendulumParams, RigidPendulum  # noqa: E402
-from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
+from fmu_pendulum.reduced.model import ReducedPendulum  # noqa: E402
 
 DT = 1e-3
 OUT = RESULTS / "reduced_cost.csv"

@@ -45,7 +45,7 @@ def _env(tree=ROOT):
 def job_build(scene):
     t0 = time.perf_counter()
     from fmu_pendulum import PendulumParams
-    from fmu_pendulum.reduced import ReducedPendulum
+    from fmu_pendulum.reduced.model import ReducedPendulum
     t1 = time.perf_counter()
     r = ReducedPendulum(PendulumParams(**SCENES[scene]), 1.0)
     t2 = time.perf_counter()
@@ -56,12 +56,11 @@ def job_build(scene):
 def job_run(scene, variant):
     import numpy as np
     from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
-    from fmu_pendulum.reduced import ReducedPendulum
+    from fmu_pendulum.reduced.model import ReducedPendulum
     from pendulum_lab.tip import head_mean_vector, tip_deflection
     p = PendulumParams(**SCENES[scene])
     th0 = math.pi / 2 if variant == "swing" else 0.0
-    ReducedPendulum.deflection_limit = math.inf   # measure the model, not its guard
-    red = ReducedPendulum(p, th0)
+    red = ReducedPendulum(p, th0, guard=False)   # measure the model, not its guard
     full = FullPendulum(p, th0, 0.0, SolverOptions(scheme="yoshida4"), mesh=red.mesh)
     tv = head_mean_vector(red)
     n = int(round(HORIZON.get((scene, variant), 1.0) / H))

@@ -33,7 +33,7 @@ from common import RESULTS, machine_info, write_csv  # noqa: E402
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
 from fmu_pendulum.errors import StepFailure  # noqa: E402
-from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
+from fmu_pendulum.reduced.model import ReducedPendulum  # noqa: E402
 from pendulum_lab.flex_scenes import BODIES, H  # noqa: E402
 
 REF_DT = 0.000625

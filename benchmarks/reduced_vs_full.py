@@ -18,7 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, machine_info, write_csv  # noqa: E402
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
-from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
+from fmu_pendulum.reduced.model import ReducedPendulum  # noqa: E402
 from pendulum_lab.scenes import SCENES, rigid_reference, run_scene  # noqa: E402
 from pendulum_lab.twist import body_frame, frequency, head_rotation_vector  # noqa: E402
 

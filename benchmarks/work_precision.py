@@ -132,14 +132,14 @@ def make_model(cfg, params, theta0, omega0, mesh):
         return TutorialPendulum(params, theta0, omega0, mesh=mesh,
                                 tutorial_postprocessing=cfg.get("postproc", False))
     if kind == "reduced":  # hook: fmu_pendulum/reduced.py, same protocol as FullPendulum
-        from fmu_pendulum.reduced import ReducedPendulum
+        from fmu_pendulum.reduced.model import ReducedPendulum
         return ReducedPendulum(params, theta0=theta0, omega0=omega0, mesh=mesh)
     raise ValueError(f"unknown model {kind!r}")
 
 
 def worker(cfg: dict) -> dict:
     from fmu_pendulum import PendulumParams
-    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.body.geometry import make_mesh
     from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
 
     base = PendulumParams(maxh=cfg["maxh"], order=cfg["order"])

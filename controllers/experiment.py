@@ -58,7 +58,7 @@ def fmu_is_stale(fmu: Path) -> bool:
     """True if the .fmu is missing or older than build_fmu.py or any fmu_pendulum/*.py."""
     if not fmu.exists():
         return True
-    sources = [REPO / "build_fmu.py", *sorted((REPO / "fmu_pendulum").glob("*.py"))]
+    sources = [REPO / "build_fmu.py", *sorted((REPO / "fmu_pendulum").rglob("*.py"))]
     newest = max((p.stat().st_mtime for p in sources if p.exists()), default=0.0)
     return newest > fmu.stat().st_mtime
 

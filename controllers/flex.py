@@ -8,7 +8,7 @@ saturation re-creates the torque steps the notch removed; the shaper shapes the 
 the feedback torque). Feeding back the measured tip deflection adds the damping the body lacks,
 so any residual vibration decays, whatever excited it.
 
-Model (the FMU's calculated parameters, `fmu_pendulum.modes.ModalProperties`): the mean-axis
+Model (the FMU's calculated parameters, `fmu_pendulum.body.modes.ModalProperties`): the mean-axis
 rotation and the first mode are decoupled,
 
     I θ'' = Mz − m g ℓ sin θ,      δ'' + Ω₁² δ = Ω₁² κ Mz,      Ω₁ = 2π f1,

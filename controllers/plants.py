@@ -268,7 +268,7 @@ class FMUPlant:
         if all(n in self.variables for n in FMU_MASS_NAMES):
             m, inertia, l_com = self.get_real(list(FMU_MASS_NAMES))
             return RigidProperties(mass=m, inertia=inertia, l_com=l_com, g=params.g_eff)
-        from fmu_pendulum.geometry import make_mesh
+        from fmu_pendulum.body.geometry import make_mesh
 
         return RigidProperties.from_mesh(make_mesh(params), params)
 

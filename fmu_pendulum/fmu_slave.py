@@ -11,7 +11,6 @@ through the FMI logger (status Error/Discard, '%' escaped) and the step is refus
 """
 from __future__ import annotations
 
-import json
 import math
 from xml.etree.ElementTree import Element, SubElement
 
@@ -19,31 +18,30 @@ from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2
 from pythonfmu import Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from fmu_pendulum import fidelity
-from fmu_pendulum.auto import ACTIVE_CODES
+from fmu_pendulum import fidelity, state_codec
+from fmu_pendulum.errors import StepFailure
+from fmu_pendulum.full.options import SolverOptions
+from fmu_pendulum.full.schemes import SCHEMES
+from fmu_pendulum.params import PendulumParams
+
 # every fidelity's modules are imported when the FMU is instantiated, not when a model is built:
 # a host may delete the extracted copy the package came from in between (fmpy.simulate_fmu
 # removes its temporary folder), and a later lazy import from it would fail
-import fmu_pendulum.reduced  # noqa: F401
-import fmu_pendulum.rigid  # noqa: F401
-from fmu_pendulum.errors import StepFailure
-from fmu_pendulum.fem import SCHEMES, SolverOptions
-from fmu_pendulum.params import PendulumParams
-
-STATE_FORMAT = "FEMPendulum-state-1"
+fidelity.load_all()
 
 _P = PendulumParams()
 # name: (type, default, unit, description); all fixed parameters, final at exitInitializationMode
 PARAMETERS = {
     "fidelity": (String, fidelity.DEFAULT_FIDELITY, None,
-                 "model fidelity: auto (the cheapest of the others accurate to theta_tol, "
-                 "handed over during the run) | full (nonlinear FEM) | reduced (floating frame "
-                 "+ elastic modes) | rigid (rigid ODE); all on the same mesh"),
-    "theta_tol": (Real, 1e-4, "rad", "fidelity auto: accuracy of theta the chosen model must keep"),
+                 "model fidelity: " + " | ".join(f"{f.name} ({f.summary})"
+                                                 for f in reversed(fidelity.FIDELITIES.values()))
+                 + "; all on the same mesh"),
+    "theta_tol": (Real, fidelity.DEFAULT_THETA_TOL, "rad",
+                  "fidelity auto: accuracy of theta the chosen model must keep"),
     "Mz_max": (Real, 0.0, "N.m", "fidelity auto: bound of |Mz| over the run (0: unknown)"),
     "scheme": (String, fidelity.DEFAULT_SCHEME, None,
-               "time integrator of the full model: auto | em2 | yoshida4 | suzuki4 (auto: yoshida4 "
-               "for internal steps up to 0.015 s, suzuki4 above)"),
+               "time integrator of the full model: " + " | ".join(SCHEMES) + " (auto: chosen "
+               "per internal step; the documentation's physics page)"),
     "dt_max": (Real, fidelity.DEFAULT_DT_MAX, "s", "largest internal step"),
     "theta0": (Real, 0.0, "rad", "initial angle (0 = hanging down)"),
     "omega0": (Real, 0.0, "rad/s", "initial angular velocity"),
@@ -109,6 +107,8 @@ def escape(msg: str) -> str:
 
 
 class FEMPendulum(Fmi2Slave):
+    """The FMI 2.0 co-simulation slave: input Mz, outputs θ, ω and the lazy elastic outputs, the
+    parameters of PARAMETERS (module docstring)."""
     author = "fem-pendulum-fmu"
     description = ("Deformable 2D steel pendulum (nonlinear FEM, NGSolve) driven by a hinge "
                    "torque Mz; outputs the rigid-proxy angle and angular velocity")
@@ -126,7 +126,12 @@ class FEMPendulum(Fmi2Slave):
         self._cache = {}
         self._units = {"Mz": "N.m", "theta": "rad", "omega": "rad/s"}
         self._body_cache = (None, None)  # (parameter values, model) for reads before init
+        self._register_inputs_and_outputs()
+        self._register_parameters()
 
+    def _register_inputs_and_outputs(self):
+        """Mz, θ, fidelity_active, ω and the lazy outputs, in this order (their value
+        references)."""
         self.register_variable(Real("Mz", causality=Fmi2Causality.input,
                                     variability=Fmi2Variability.continuous,
                                     description="drive torque at the hinge, held over the step",
@@ -154,6 +159,9 @@ class FEMPendulum(Fmi2Slave):
                                         variability=Fmi2Variability.continuous,
                                         initial=Fmi2Initial.calculated, description=desc,
                                         getter=lambda n=name: self._lazy(n)))
+
+    def _register_parameters(self):
+        """The calculated parameters (mass and modal properties), then the parameters."""
         for name, (unit, desc) in {**MASS_PROPERTIES, **MODAL_PROPERTIES}.items():
             self._units[name] = unit
             self.register_variable(Real(name, causality=Fmi2Causality.calculatedParameter,
@@ -191,7 +199,7 @@ class FEMPendulum(Fmi2Slave):
     def _active_code(self) -> int:
         if self.model is None:
             return -1
-        return ACTIVE_CODES[getattr(self.model, "active", self.par["fidelity"])]
+        return fidelity.active_codes()[getattr(self.model, "active", self.par["fidelity"])]
 
     def _lazy(self, name):
         if self.model is None:
@@ -236,9 +244,12 @@ class FEMPendulum(Fmi2Slave):
 
     # ------------------------------------------------------------------ lifecycle
     def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
+        """fmi2SetupExperiment: the start time [s]."""
         self.time = float(start_time)
 
     def exit_initialization_mode(self):
+        """Build the model from the final parameters; a bad value is logged as Error and every later
+        step refused."""
         try:
             self.model = self._build(self.par)
             self._dt_max = float(self.par["dt_max"])
@@ -272,6 +283,8 @@ class FEMPendulum(Fmi2Slave):
                                    theta_tol=float(par["theta_tol"]), Mz_max=float(par["Mz_max"]))
 
     def do_step(self, current_time, step_size):
+        """One communication step: the model advances by step_size [s] with Mz held; False (Discard,
+        logged, state kept) when it cannot."""
         if self.model is None:
             self._log("doStep refused: the model is not initialized"
                       + (f" ({self.init_error})" if self.init_error else ""), Fmi2Status.error)
@@ -313,13 +326,13 @@ class FEMPendulum(Fmi2Slave):
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
-        return {"format": STATE_FORMAT, "par": dict(self.par), "time": self.time, "Mz": self.Mz,
-                "init_error": self.init_error,
+        return {"format": state_codec.FORMAT, "par": dict(self.par), "time": self.time,
+                "Mz": self.Mz, "init_error": self.init_error,
                 "model": None if self.model is None else self.model.get_state()}
 
     def _set_fmu_state(self, state):
         try:
-            if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            if not isinstance(state, dict) or state.get("format") != state_codec.FORMAT:
                 reason = state.get("error") if isinstance(state, dict) else None
                 raise ValueError(reason or "not a state of this FMU")
             model = self.model
@@ -339,17 +352,14 @@ class FEMPendulum(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:
-        doc = dict(state, model=fidelity.encode_state(state["model"]))
-        return json.dumps(doc).encode("utf-8")
+        return state_codec.to_bytes(state)
 
     @staticmethod
     def _fmu_state_from_bytes(data: bytes):
         try:
-            doc = json.loads(data.decode("utf-8"))
-            doc["model"] = fidelity.decode_state(doc["model"])
-            return doc
-        except Exception as e:  # reported by _set_fmu_state, which can log
-            return {"format": "invalid", "error": f"cannot deserialize FMU state: {e}"}
+            return state_codec.from_bytes(data)
+        except state_codec.StateFormatError as e:  # reported by _set_fmu_state, which can log
+            return {"format": "invalid", "error": str(e)}
 
     # ------------------------------------------------------------------ modelDescription
     def to_xml(self, model_options=dict()) -> Element:

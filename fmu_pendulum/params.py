@@ -25,7 +25,32 @@ G_EARTH = 9.81  # [m/s^2], the tutorial's value
 
 @dataclass(frozen=True)
 class PendulumParams:
-    # geometry [m]; the pivot is the midpoint of the top edge of the rod, at the origin
+    """Geometry, mesh, material and scene switches of the pendulum, all SI.
+
+    `validate` is the one check of a parameter set (module docstring).
+
+    Attributes
+    ----------
+    r_rod, r_hole, r_head, l_center : float
+        Half width of the rod, radius of the hole in the head, outer radius of the head, pivot to
+        head centre [m]; the pivot is the midpoint of the rod's top edge, at the origin.
+    maxh : float
+        Global element size [m] (every local size scales with it, `sizing`).
+    order : int
+        Polynomial order of the displacement and of the curved geometry (1..4).
+    max_dofs : int
+        Parameter sets whose estimated number of unknowns is larger are refused.
+    E, nu, rho, thickness : float
+        Young's modulus [Pa], Poisson ratio [-], density [kg/m³], out-of-plane thickness h [m]
+        of the compressible Neo-Hookean material in plane stress.
+    gravity : bool
+        With False no gravity term is assembled at all.
+    follower : bool
+        The drive torque as a follower traction (cof(F) N) or in a fixed reference direction.
+    g : float
+        Gravitational acceleration [m/s²].
+    """
+    # geometry [m]
     r_rod: float = 0.015      # half width of the rod
     r_hole: float = 0.03      # radius of the hole in the head
     r_head: float = 0.06      # outer radius of the head
@@ -88,6 +113,7 @@ class PendulumParams:
                 f"{self.max_dofs!r}; increase maxh, lower order or raise max_dofs")
 
     def with_(self, **changes) -> "PendulumParams":
+        """A copy with the given fields changed."""
         return replace(self, **changes)
 
     # derived material constants
@@ -105,4 +131,5 @@ class PendulumParams:
 
     @property
     def g_eff(self) -> float:
+        """The gravitational acceleration acting [m/s²]: g, or 0 with gravity off."""
         return self.g if self.gravity else 0.0

@@ -26,6 +26,8 @@ ATOL = 1e-13
 
 @dataclass(frozen=True)
 class RigidProperties:
+    """Rigid-body properties of a mesh: mass m [kg], inertia I about the pivot [kg m²], pivot to
+    centre of mass ℓ [m] and the effective gravity g [m/s²] (0 with gravity off)."""
     mass: float      # m [kg]
     inertia: float   # I about the pivot [kg m^2]
     l_com: float     # pivot to centre of mass ℓ [m]
@@ -33,6 +35,7 @@ class RigidProperties:
 
     @classmethod
     def from_mesh(cls, mesh, p: PendulumParams) -> "RigidProperties":
+        """The properties integrated over `mesh` with the density ρh of the parameters p."""
         from ngsolve import Integrate, x, y
 
         rho_a = p.rho_area
@@ -97,16 +100,20 @@ class RigidPendulum:
         self.reset()
 
     def reset(self):
+        """Back to (θ0, ω0) at t = 0."""
         self.t = 0.0
         self.theta, self.omega = self.theta0, self.omega0
 
     def get_state(self):
+        """(t [s], θ [rad], ω [rad/s])."""
         return (self.t, self.theta, self.omega)
 
     def set_state(self, state):
+        """Restore a state of `get_state`."""
         self.t, self.theta, self.omega = state
 
     def step(self, Mz: float, dt: float):
+        """Advance by dt [s] under the constant torque Mz [N m]; returns (θ, ω)."""
         Mz, dt = check_inputs(Mz, dt)
         self.theta, self.omega = integrate(self.props, (self.theta, self.omega), Mz, dt)
         self.t += dt
@@ -147,6 +154,8 @@ def simulate(props: RigidProperties, theta0: float, omega0: float, torque, t_gri
 
 @dataclass
 class RigidState:
+    """The rigid fidelity's state: time [s], θ [rad], ω [rad/s], the last torque [N m] and the drive's
+    work [J]."""
     t: float          # [s]
     theta: float      # [rad]
     omega: float      # [rad/s]
@@ -154,6 +163,7 @@ class RigidState:
     work: float       # work of the drive torque since t = 0 [J]
 
     def copy(self) -> "RigidState":
+        """A copy."""
         return replace(self)
 
 
@@ -165,7 +175,7 @@ class RigidFidelity(SteppedModel):
     """
 
     def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0):
-        from .geometry import make_mesh
+        from .body.geometry import make_mesh
         self.p = params.validate()
         theta0, omega0 = check_initial(theta0, omega0)
         self.rigid = RigidProperties.from_mesh(make_mesh(self.p), self.p)
@@ -173,33 +183,40 @@ class RigidFidelity(SteppedModel):
         self.reset()
 
     def reset(self):
+        """Back to (θ0, ω0) at t = 0, no work done."""
         self._ode.reset()
         self._Mz_last = 0.0
         self._work = 0.0
 
     @property
     def t(self) -> float:
+        """Time [s]."""
         return self._ode.t
 
     @property
     def theta(self) -> float:
+        """Angle [rad], unwrapped."""
         return self._ode.theta
 
     @property
     def omega(self) -> float:
+        """Angular velocity [rad/s]."""
         return self._ode.omega
 
     @property
     def alpha(self) -> float:
+        """Angular acceleration under the held torque [rad/s²]."""
         return float(self.rigid.alpha(self.theta, self._Mz_last))
 
     def energy(self) -> dict:
+        """Kinetic, strain (0), gravity and total energy [J], and the drive's work [J]."""
         kin = 0.5 * self.rigid.inertia * self.omega ** 2
         total = float(self.rigid.energy(self.theta, self.omega))
         return {"kinetic": kin, "strain": 0.0, "gravity": total - kin, "total": total,
                 "work": self._work}
 
     def max_von_mises(self) -> float:
+        """A rigid body has no stress: NaN."""
         return math.nan
 
     def tip_deflection(self) -> float:
@@ -213,14 +230,16 @@ class RigidFidelity(SteppedModel):
     @property
     def modal(self):
         """No elastic mode: f1 = inf, tip compliance 0."""
-        from .modes import ModalProperties
+        from .body.modes import ModalProperties
         return ModalProperties(f1=math.inf, tip_compliance=0.0)
 
     def get_state(self) -> RigidState:
+        """A copy of the state (`RigidState`)."""
         t, th, om = self._ode.get_state()
         return RigidState(t, th, om, self._Mz_last, self._work)
 
     def set_state(self, s: RigidState):
+        """Restore a state of `get_state`."""
         self._ode.set_state((s.t, s.theta, s.omega))
         self._Mz_last, self._work = s.Mz_last, s.work
 

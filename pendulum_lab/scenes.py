@@ -55,7 +55,7 @@ def rigid_reference(props, scene: Scene, t):
 
 
 def main(argv=None):
-    from fmu_pendulum.fem import FullPendulum
+    from fmu_pendulum.full.model import FullPendulum
     from fmu_pendulum.params import PendulumParams
 
     ap = argparse.ArgumentParser(description="Run one scene with the full FEM model and "

@@ -1,13 +1,15 @@
 """Static checks of the linear operators: the hanging sag and its 1D bar estimate."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from ngsolve import GridFunction
 
-from fmu_pendulum.corotation import perp
-from fmu_pendulum.linear import LinearOperators
+from fmu_pendulum.body.corotation import perp
+from fmu_pendulum.body.operators import LinearOperators
 from fmu_pendulum.params import PendulumParams
 
 
@@ -27,6 +29,12 @@ def static_sag(ops: LinearOperators) -> GridFunction:
     g = GridFunction(ops.V)
     g.vec.FV().NumPy()[:] = sol[:n]
     return g
+
+
+def without_thickness(ops: LinearOperators, p: PendulumParams) -> LinearOperators:
+    """The operators with the tutorial's strain energy, which lacks the thickness factor h: the
+    stiffness K/h (K is linear in h), mass and loads unchanged."""
+    return dataclasses.replace(ops, K=ops.K / p.thickness)
 
 
 def bar_estimate(p: PendulumParams, total_mass: float) -> float:

@@ -15,8 +15,8 @@ import time
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions, StepFailure
 from fmu_pendulum.fidelity import DEFAULT_DT_MAX
-from fmu_pendulum.geometry import make_mesh
-from fmu_pendulum.reduced import ReducedPendulum
+from fmu_pendulum.body.geometry import make_mesh
+from fmu_pendulum.reduced.model import ReducedPendulum
 from fmu_pendulum.rigid import RigidPendulum, RigidProperties
 
 from .flex_scenes import BODIES, square_wave

@@ -1,7 +1,7 @@
 """The tutorial's own time integration, kept as the baseline the benchmarks measure against.
 
 This reproduces the scheme of ``fem_pendulum_torque_tutorial.txt`` (section 2.6–2.7) step for
-step, with the SAME physics as `fmu_pendulum.fem.FullPendulum` so that only the scheme differs:
+step, with the SAME physics as `fmu_pendulum.full.model.FullPendulum` so that only the scheme differs:
 
 * same mesh (`make_mesh`), same material (`NeoHookean`, strain energy multiplied by the thickness
   h — the tutorial itself forgot that factor), same follower / fixed traction with the D_eff
@@ -38,9 +38,9 @@ from ngsolve import (CF, BilinearForm, Cof, GridFunction, Grad, H1, Id, InnerPro
                      dx, specialcf, x, y)
 from ngsolve.solvers import NewtonMinimization
 
-from fmu_pendulum.geometry import HINGE, MATERIAL, make_mesh
-from fmu_pendulum.linear import torque_normalisation, torque_weight
-from fmu_pendulum.material import NeoHookean
+from fmu_pendulum.body.geometry import HINGE, MATERIAL, make_mesh
+from fmu_pendulum.body.operators import torque_normalisation, torque_weight
+from fmu_pendulum.body.material import NeoHookean
 from fmu_pendulum.params import PendulumParams
 from fmu_pendulum.rigid import RigidProperties
 from fmu_pendulum.stepping import check_inputs

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from ngsolve import IfPos, Integrate, LinearForm, dx, x, y
 
-from fmu_pendulum.corotation import rotate_by
+from fmu_pendulum.body.corotation import rotate_by
 
 
 def head_rotation_vector(model) -> np.ndarray:

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import PendulumParams
-from fmu_pendulum.auto import HAND_BACK, AutoPendulum
-from fmu_pendulum.fidelity import decode_state, encode_state, make_model
+from fmu_pendulum.auto.model import HAND_BACK
+from fmu_pendulum.fidelity import make_model
+from fmu_pendulum.state_codec import decode_state, encode_state
 
 P = PendulumParams(E=1e8, maxh=0.06, gravity=False)
 H = 0.01
@@ -38,7 +39,7 @@ def run(m, n, record=None):
 
 @pytest.fixture(scope="module")
 def runs():
-    auto = AutoPendulum(P)
+    auto = make_model("auto", P)
     record = {29: None, 100: None}
     traj = run(auto, N, record)
     full = make_model("full", P)
@@ -76,7 +77,7 @@ def test_state_replays_bit_for_bit_across_hand_overs(runs, k):
     crosses both hand-overs) and after the hand-back (100), in a NEW instance: the continuation
     is identical to the bit."""
     _, traj, _, record = runs
-    fresh = AutoPendulum(P)
+    fresh = make_model("auto", P)
     fresh.set_state(decode_state(record[k]))
     cont = []
     for j in range(k, N):
@@ -86,7 +87,7 @@ def test_state_replays_bit_for_bit_across_hand_overs(runs, k):
 
 
 def test_a_failed_step_keeps_state_and_events():
-    auto = AutoPendulum(P)
+    auto = make_model("auto", P)
     before, n = encode_state(auto.get_state()), len(auto.events)
     with pytest.raises(Exception):
         auto.advance(1e300, H, 0.04)
@@ -95,19 +96,19 @@ def test_a_failed_step_keeps_state_and_events():
 
 def test_rigid_is_chosen_without_gravity_under_a_small_torque_bound():
     stiff = PendulumParams(maxh=0.06, gravity=False)
-    assert AutoPendulum(stiff, Mz_max=1.0).active == "rigid"
-    assert AutoPendulum(stiff).active == "reduced"                     # no bound given
-    assert AutoPendulum(stiff.with_(gravity=True), Mz_max=1.0).active == "reduced"
-    assert AutoPendulum(P, Mz_max=1e3).active == "reduced"             # soft: elastic rotation
+    assert make_model("auto", stiff, Mz_max=1.0).active == "rigid"
+    assert make_model("auto", stiff).active == "reduced"                     # no bound given
+    assert make_model("auto", stiff.with_(gravity=True), Mz_max=1.0).active == "reduced"
+    assert make_model("auto", P, Mz_max=1e3).active == "reduced"             # soft: elastic rotation
     very_soft = PendulumParams(E=1e7, maxh=0.06)
-    assert AutoPendulum(very_soft).active == "full"    # hanging at rest beyond the valid range
+    assert make_model("auto", very_soft).active == "full"    # hanging at rest beyond the valid range
     with pytest.raises(ValueError, match="refuses the body"):
-        AutoPendulum(PendulumParams(E=1e3, maxh=0.06))   # sags by 95 times its length
+        make_model("auto", PendulumParams(E=1e3, maxh=0.06))   # sags by 95 times its length
 
 
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="theta_tol"):
-        AutoPendulum(P, theta_tol=0.0)
+        make_model("auto", P, theta_tol=0.0)
     with pytest.raises(ValueError, match="Mz_max"):
-        AutoPendulum(P, Mz_max=-1.0)
-    assert math.isfinite(AutoPendulum(P).modal.f1)
+        make_model("auto", P, Mz_max=-1.0)
+    assert math.isfinite(make_model("auto", P).modal.f1)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams
-from fmu_pendulum.reduced import ReducedPendulum
+from fmu_pendulum.reduced.model import ReducedPendulum
 from fmu_pendulum.rigid import RigidFidelity
 
 SOFT = PendulumParams(E=1e8, maxh=0.06)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
-from fmu_pendulum.beam import cantilever_frequency
-from fmu_pendulum.corotation import rotate_by
-from fmu_pendulum.fidelity import decode_state, encode_state
+from fmu_pendulum.body.beam import cantilever_frequency
+from fmu_pendulum.body.corotation import rotate_by
+from fmu_pendulum.state_codec import decode_state, encode_state
 from fmu_pendulum.stepping import COMPOSITIONS
-from fmu_pendulum.vibration import EXCITED_COUPLING, EXCITED_DT, phase_error
+from fmu_pendulum.full.vibration import EXCITED_COUPLING, EXCITED_DT, phase_error
 from pendulum_lab.flex_scenes import H, square_wave
 
 SOFT = dict(E=1e8, gravity=True)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, NewtonFailure, PendulumParams, SolverOptions
+from fmu_pendulum.state_codec import encode_state
 
 from fem_helpers import COARSE
 
@@ -18,8 +19,8 @@ def model():
 
 
 def _same(a, b):
-    return (a.t == b.t and a.theta == b.theta and a.Mz_last == b.Mz_last and a.work == b.work
-            and np.array_equal(a.u, b.u) and np.array_equal(a.v, b.v))
+    """The whole states are equal, every field bit for bit (their serialized form)."""
+    return encode_state(a) == encode_state(b)
 
 
 @pytest.mark.parametrize("Mz, dt", [(math.nan, 0.01), (math.inf, 0.01), (-math.inf, 0.01),

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, FEMState, PendulumParams
-from fmu_pendulum import linear
+from fmu_pendulum.body import operators as linear
 from pendulum_lab import statics
 
 from fem_helpers import COARSE

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams
-from fmu_pendulum import linear
-from fmu_pendulum.corotation import rotate_by
+from fmu_pendulum.body import operators as linear
+from fmu_pendulum.body.corotation import rotate_by
 from pendulum_lab import statics
 
 P = PendulumParams()
@@ -36,7 +36,7 @@ def test_static_sag_matches_bar_estimate(model):
     assert abs(-sag - est) / est < 0.10
     assert abs(-sag - est) / est < 0.02
 
-    no_h = statics.static_sag(linear.assemble(model.mesh, P, energy_thickness=1.0))
+    no_h = statics.static_sag(statics.without_thickness(linear.assemble(model.mesh, P), P))
     sag_tutorial = no_h(model.mesh(*POINT))[1]
     assert sag / sag_tutorial == pytest.approx(1.0 / P.thickness, rel=1e-13)
 
@@ -53,24 +53,24 @@ def test_dynamic_model_internal_force_carries_thickness(model):
     assert np.linalg.norm(f - ku) <= 1.4e-6 * np.linalg.norm(ku)
 
 
-def test_vectorized_force_equals_ngsolve_form(model, monkeypatch):
+def test_vectorized_force_equals_ngsolve_form(model):
     """The residual's vectorized Neo-Hookean force is the NGSolve form of the same law, F_mid
     S(C_avg), with the discrete-gradient correction off (its threshold above every |ΔC|²: the
     random field below has |ΔC| up to ~1e-3, where the correction is on and moves the force by
     2.5e-4 relative; test_fem_discrete_gradient.py checks the correction)."""
     from ngsolve import BilinearForm, Grad, GridFunction, Id, InnerProduct, dx
-    import fmu_pendulum.elastic as elastic
+    from fmu_pendulum.full.elastic import ElasticForce
 
-    monkeypatch.setattr(elastic, "_DC2_MIN", np.inf)
-
+    force = ElasticForce(model.mesh, model.V, model.material, P.order, P.thickness,
+                         dc2_min=np.inf)
     V = model.V
     rng = np.random.default_rng(1)
     X = model.ops.X
     rot = rotate_by(X, 2.0) - X
     u_old = rot + 1e-6 * rng.standard_normal(model.nV)
     u_new = rot + 1e-6 * rng.standard_normal(model.nV)
-    model.elastic.begin_step(u_old)
-    f = model.elastic.force(u_new)
+    force.begin_step(u_old)
+    f = force.force(u_new)
 
     g_old, g_new = GridFunction(V), GridFunction(V)
     g_old.vec.FV().NumPy()[:] = u_old

@@ -17,7 +17,7 @@ NAMES = ("mass", "inertia", "l_com")
 
 def _reference(**params):
     from fmu_pendulum import PendulumParams
-    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.body.geometry import make_mesh
     from fmu_pendulum.rigid import RigidProperties
 
     p = PendulumParams(**params)

@@ -24,7 +24,7 @@ def test_simulate_fmu_with_an_input_signal(fmu_path):
     assert om[-1] < om[k] and np.all(np.isfinite(en))
 
     from fmu_pendulum import PendulumParams
-    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.body.geometry import make_mesh
     from fmu_pendulum.rigid import RigidProperties, simulate
 
     p = PendulumParams(maxh=0.06)

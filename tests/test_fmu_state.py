@@ -45,3 +45,14 @@ def test_corrupt_serialized_state_is_rejected_and_loses_nothing(fmu_path):
     assert res["msgs"][0][0] == 3 and "setFMUstate failed, state unchanged" in res["msgs"][0][1]
     assert "cannot deserialize FMU state" in res["msgs"][0][1]
     assert res["same"] is True and res["step"] == 0
+
+
+def test_a_state_of_the_previous_format_is_refused_with_the_reason(fmu_path):
+    """The state's classes moved with the package's layout (format 2): a format-1 state is
+    refused before any class is looked up, the log says which formats, nothing is lost."""
+    res = run_driver(fmu_path, "fmu_state.old_format_state")
+    assert res["status"] != 4
+    assert res["msgs"][0][0] == 3 and "setFMUstate failed, state unchanged" in res["msgs"][0][1]
+    assert "'FEMPendulum-state-1'" in res["msgs"][0][1] and "'FEMPendulum-state-2'" in \
+        res["msgs"][0][1]
+    assert res["same"] is True and res["step"] == 0

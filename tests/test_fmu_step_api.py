@@ -55,7 +55,7 @@ def test_constant_torque_matches_rigid_reference(fmu_path, fidelity):
     res = run_driver(fmu_path, "fmu_step_api.trajectory", Mz=0.2, h=0.01, n=30, maxh=0.06,
                      fidelity=fidelity)
     from fmu_pendulum import PendulumParams
-    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.body.geometry import make_mesh
     from fmu_pendulum.rigid import RigidProperties, simulate
 
     p = PendulumParams(**COARSE)
@@ -79,7 +79,7 @@ def test_rigid_fidelity_matches_rigid_reference(fmu_path):
     res = run_driver(fmu_path, "fmu_step_api.trajectory", Mz=0.0, h=0.05, n=10, maxh=0.06,
                      fidelity="rigid", theta0=1.0)
     from fmu_pendulum import PendulumParams
-    from fmu_pendulum.geometry import make_mesh
+    from fmu_pendulum.body.geometry import make_mesh
     from fmu_pendulum.rigid import RigidProperties, simulate
 
     p = PendulumParams(**COARSE)

@@ -41,14 +41,14 @@ def test_archive_holds_only_the_package_pythonfmu_and_binaries(fmu_path):
     with zipfile.ZipFile(fmu_path) as z:
         names = z.namelist()
     assert "resources/fmu_slave.py" in names
-    assert "resources/fmu_pendulum/fem.py" in names
+    assert "resources/fmu_pendulum/full/model.py" in names
     assert "resources/fmu_pendulum/fidelity.py" in names
-    assert "resources/fmu_pendulum/reduced.py" in names  # fidelity="reduced" and its modes
-    assert "resources/fmu_pendulum/modes.py" in names
+    assert "resources/fmu_pendulum/reduced/model.py" in names  # fidelity="reduced" and its modes
+    assert "resources/fmu_pendulum/body/modes.py" in names
     allowed = ("resources/fmu_pendulum/", "resources/pythonfmu/", "binaries/")
     extra = [n for n in names if not n.startswith(allowed)
              and n not in ("modelDescription.xml", "resources/slavemodule.txt",
-                           "resources/fmu_slave.py")]
+                           "resources/fmu_slave.py", "resources/requirements.txt")]
     assert extra == []
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
     assert not [n for n in names if n.startswith("resources/") and not n.endswith((".py", ".txt"))]
@@ -62,24 +62,29 @@ def test_fresh_process_runs_the_packaged_copy(fmu_path, fidelity):
     assert res["theta"] > 0
     for f in res["files"]:
         assert f.startswith(res["unzip"]), f
-    assert any(f.endswith("fmu_pendulum/reduced.py") for f in res["files"])  # imported eagerly
+    assert any(f.endswith("fmu_pendulum/reduced/model.py") for f in res["files"])  # eagerly
 
 
 def test_build_requires_every_module_the_fmu_imports(fmu_path):
     """build_fmu.py refuses an archive that lacks a module reachable from the entry module,
-    lazy imports inside functions included (fidelity.py imports reduced.py only in its factory,
-    reduced.py imports modes.py)."""
+    lazy imports inside functions included (fidelity.py imports reduced/model.py only in its
+    factory, reduced/model.py imports body/modes.py), and the packages on the way."""
     import importlib.util
 
     from fmu_helpers import REPO
     spec = importlib.util.spec_from_file_location("build_fmu", REPO / "build_fmu.py")
     build_fmu = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(build_fmu)
-    assert "reduced.py" in build_fmu.package_imports(REPO / "fmu_pendulum" / "fidelity.py")
+    pkg = REPO / "fmu_pendulum"
+    assert {pkg / "reduced" / "model.py", pkg / "reduced" / "__init__.py"} <= \
+        build_fmu.package_imports(pkg / "fidelity.py")
     required = build_fmu.required_modules()
-    assert {"fmu_slave.py", "fidelity.py", "fem.py", "reduced.py", "modes.py", "linear.py",
-            "rigid.py", "params.py"} <= required
+    assert {"fmu_slave.py", "fidelity.py", "full/model.py", "reduced/model.py", "body/modes.py",
+            "body/operators.py", "body/__init__.py", "threads.py", "rigid.py",
+            "params.py"} <= required
     with zipfile.ZipFile(fmu_path) as z:
-        packaged = {n.rsplit("/", 1)[1] for n in z.namelist()
+        packaged = {n[len("resources/fmu_pendulum/"):] for n in z.namelist()
                     if n.startswith("resources/fmu_pendulum/")}
+        assert z.read("resources/requirements.txt").decode().splitlines()[0] == \
+            "ngsolve==6.2.2608"
     assert required - {"fmu_slave.py"} <= packaged

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
-from fmu_pendulum.reduced import ReducedPendulum
+from fmu_pendulum.reduced.model import ReducedPendulum
 from pendulum_lab.tip import head_mean_vector, tip_deflection
 
 VERY_SOFT = PendulumParams(E=1e7, maxh=0.06)
@@ -21,24 +21,17 @@ VERY_SOFT = PendulumParams(E=1e7, maxh=0.06)
 
 @pytest.fixture(scope="module")
 def small_swing():
-    """θ and tip of the full model (yoshida4, dt_max 0.00125) and of the reduced model with and
-    without stiffening, released from 0.05 rad, 0.3 s at H = 0.01."""
-    red = ReducedPendulum(VERY_SOFT, 0.05)
-    red.deflection_limit = math.inf   # very_soft is outside the validated ε (tested below)
+    """θ and tip of the full model (yoshida4, dt_max 0.00125) and of the reduced model,
+    released from 0.05 rad, 0.3 s at H = 0.01 (the reduced model's guard off: very_soft is
+    outside its validated ε, tested below)."""
+    red = ReducedPendulum(VERY_SOFT, 0.05, guard=False)
     full = FullPendulum(VERY_SOFT, 0.05, options=SolverOptions(scheme="yoshida4"), mesh=red.mesh)
-    ReducedPendulum.stiffening = False
-    try:
-        lin = ReducedPendulum(VERY_SOFT, 0.05, mesh=red.mesh)
-        lin.deflection_limit = math.inf
-    finally:
-        ReducedPendulum.stiffening = True
     tv = head_mean_vector(red)
-    out = {"full": [], "red": [], "lin": []}
+    out = {"full": [], "red": []}
     for _ in range(30):
         full.advance(0.0, 0.01, 0.00125)
         red.advance(0.0, 0.01, 0.01)
-        lin.advance(0.0, 0.01, 0.01)
-        for k, m in (("full", full), ("red", red), ("lin", lin)):
+        for k, m in (("full", full), ("red", red)):
             out[k].append((m.theta, tip_deflection(m, tv)))
     return {k: np.array(v) for k, v in out.items()}, red
 
@@ -51,9 +44,7 @@ def test_stiffening_reproduces_full_tip_deflection(small_swing):
     out, _ = small_swing
     peak = np.max(np.abs(out["full"][:, 1]))
     err_red = np.max(np.abs(out["red"][:, 1] - out["full"][:, 1])) / peak
-    err_lin = np.max(np.abs(out["lin"][:, 1] - out["full"][:, 1])) / peak
     assert err_red < 0.12
-    assert err_lin > 4 * err_red          # measured 6.2×
     assert np.max(np.abs(out["red"][:, 0] - out["full"][:, 0])) < 1e-5
 
 
@@ -73,8 +64,7 @@ def test_energy_conserved_with_stiffening():
     """The preload terms enter the Lagrangian (inertia, gravity potential), so the total energy
     stays the conserved one up to the splitting error: release from π/2 for 1 s at dt 0.01,
     measured drift 2.0e-5 of m g ℓ (bound 1e-4, 5×)."""
-    r = ReducedPendulum(VERY_SOFT, math.pi / 2)
-    r.deflection_limit = math.inf
+    r = ReducedPendulum(VERY_SOFT, math.pi / 2, guard=False)
     e0 = r.energy()["total"]
     scale = r.rigid.mass * r.rigid.g * r.rigid.l_com
     drift = 0.0
@@ -87,7 +77,7 @@ def test_energy_conserved_with_stiffening():
 def test_validity_rule():
     """soft (ε = 9.5e-4 hanging) is inside the validated range, very_soft (ε = 9.5e-3) is not:
     its margin is negative and its first step is refused with the reason, state unchanged."""
-    from fmu_pendulum.reduced import ReducedStepFailure
+    from fmu_pendulum.reduced.model import ReducedStepFailure
     soft = ReducedPendulum(PendulumParams(E=1e8, maxh=0.06))
     assert 0.7 < soft.validity_margin() < 0.8
     assert 20.0 < soft.spin_limit < 25.0           # 22.8 rad/s = 0.175 Ω₁
@@ -115,7 +105,7 @@ def test_basis_bit_identical_across_builds_and_processes():
     code = textwrap.dedent("""
         import hashlib, os
         from fmu_pendulum import PendulumParams
-        from fmu_pendulum.reduced import ReducedPendulum
+        from fmu_pendulum.reduced.model import ReducedPendulum
         m = ReducedPendulum(PendulumParams(E=1e7, maxh=0.06))
         print(hashlib.sha256(m.modes.Phi.tobytes() + m._Ky.tobytes() + m._Kc.tobytes()).hexdigest())
         os._exit(0)

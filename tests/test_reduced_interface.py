@@ -8,8 +8,8 @@ from ngsolve import GridFunction, Grad, H1, Id, Integrate
 
 from fmu_pendulum import PendulumParams
 from pendulum_lab.statics import static_sag
-from fmu_pendulum.material import NeoHookean
-from fmu_pendulum.reduced import ReducedPendulum
+from fmu_pendulum.body.material import NeoHookean
+from fmu_pendulum.reduced.model import ReducedPendulum
 
 
 @pytest.fixture(scope="module")

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from fmu_pendulum.geometry import make_mesh
-from fmu_pendulum.linear import assemble
+from fmu_pendulum.body.geometry import make_mesh
+from fmu_pendulum.body.operators import assemble
 from pendulum_lab.statics import static_sag
-from fmu_pendulum.corotation import perp
-from fmu_pendulum.modes import compute_basis, frame_constraints
+from fmu_pendulum.body.corotation import perp
+from fmu_pendulum.body.modes import compute_basis, frame_constraints
 from fmu_pendulum.params import PendulumParams
-from fmu_pendulum.reduced import ReducedPendulum
+from fmu_pendulum.reduced.model import ReducedPendulum
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import PendulumParams
-from fmu_pendulum.reduced import ReducedPendulum
+from fmu_pendulum.reduced.model import ReducedPendulum
 
 
 def _balance(m):

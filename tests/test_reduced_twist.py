@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
-from fmu_pendulum.reduced import ReducedPendulum
+from fmu_pendulum.reduced.model import ReducedPendulum
 from pendulum_lab.twist import body_frame, frequency, head_rotation_vector
 
 DT, N, MZ = 2e-5, 300, 0.2

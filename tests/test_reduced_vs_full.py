@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
-from fmu_pendulum.reduced import ReducedPendulum
+from fmu_pendulum.reduced.model import ReducedPendulum
 from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
 
 T_END = 0.5

@@ -11,7 +11,7 @@ import pytest
 from ngsolve import VectorH1
 
 from fmu_pendulum import PendulumParams
-from fmu_pendulum.geometry import make_mesh
+from fmu_pendulum.body.geometry import make_mesh
 from fmu_pendulum.sizing import MAX_ORDER, estimate, local_sizes
 
 CASES = [dict(), dict(maxh=0.06), dict(maxh=0.12), dict(maxh=0.015), dict(r_rod=0.004),

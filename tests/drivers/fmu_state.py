@@ -97,3 +97,22 @@ def corrupt_state(fmu):
     result["step"] = inst.step(0.01, Mz=0.1)
     inst.free()
     return result
+
+
+def old_format_state(fmu):
+    """setFMUstate with a state of the previous format (the classes lived elsewhere then)."""
+    import json
+    inst = Instance(fmu)
+    assert inst.init(maxh=0.06, fidelity="rigid") == 0
+    inst.run(0.1, 0.01, 2)
+    before = inst.get("theta", "omega")
+    doc = json.loads(bytes(inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())).decode())
+    doc["format"] = "FEMPendulum-state-1"
+    doc["model"]["__dataclass__"] = "fmu_pendulum.rigid:RigidState"
+    n = len(inst.log)
+    bad = inst.fmu.deSerializeFMUstate(json.dumps(doc).encode())
+    st, _ = inst.status(inst.fmu.setFMUstate, bad)
+    result = {"status": st, "msgs": inst.log[n:], "same": inst.get("theta", "omega") == before}
+    result["step"] = inst.step(0.01, Mz=0.1)
+    inst.free()
+    return result

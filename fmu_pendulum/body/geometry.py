@@ -11,8 +11,8 @@ import math
 from netgen.occ import Axis, Circle, Glue, MoveTo, OCCGeometry, Y
 from ngsolve import Mesh
 
-from .params import PendulumParams
-from .sizing import MeshSizes, local_sizes
+from ..params import PendulumParams
+from ..sizing import MeshSizes, local_sizes
 
 HINGE = "rotation"
 MATERIAL = "pendulum"

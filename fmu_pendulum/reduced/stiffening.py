@@ -9,7 +9,7 @@ stiffness matrices of unit preloads projected on the modal basis:
     K_G,i = Φᵀ K_geo(σ_i) Φ,   (K_G,i)_ab = ∫ h σ_i : (∇φ_aᵀ ∇φ_b) dx,
 
 σ_i = λ* tr ε(u_i) I + 2μ ε(u_i) the stress of the linear static response u_i (with inertia relief,
-`modes._ConstrainedSolver`) to the unit load i: the centrifugal field M X (per ω²) and the two
+`body.modes.ConstrainedSolver`) to the unit load i: the centrifugal field M X (per ω²) and the two
 body-frame gravity components (per sin θ and cos θ). With the body-frame preload factors
 z = (ω², sin θ, cos θ) the elastic equation gains −Σ z_i K_G,i q. The same second-order
 displacement field that makes K_G (rotation-consistent kinematics: a bent rod shortens, a
@@ -19,36 +19,14 @@ rotated head moves on an arc) changes the load potentials, so the Lagrangian car
     gravity   + ½ qᵀ (sin θ K_G,x + cos θ K_G,y) q,
 
 which gives the stiffening in the elastic equation and the matching terms in the rotation, so the
-energy stays the conserved one (`reduced.py`). The integrals use the full model's quadrature rule
-(`quadrature.QuadratureGradient`).
+energy stays the conserved one (`model`). The integrals use the full model's quadrature rule
+(`body.quadrature.QuadratureGradient`).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .quadrature import QuadratureGradient
-
-
-def geometric_stiffness(mesh, V, p, Phi: np.ndarray, responses: np.ndarray) -> np.ndarray:
-    """K_G (k, m, m): Φᵀ K_geo(σ(u_i)) Φ for the k static responses u_i = responses[:, i] [m per
-    unit load]; Phi (n, m) the body-frame shapes on V (layout [x | y]); p the parameters (Lamé
-    constants, thickness, order). Symmetric per i."""
-    quad = QuadratureGradient(mesh, V, int(p.order))
-    m, k = Phi.shape[1], responses.shape[1]
-    H = (quad.G @ Phi).reshape(4, quad.nq, m)          # ∂x φx, ∂y φx, ∂x φy, ∂y φy
-    R = (quad.G @ responses).reshape(4, quad.nq, k)
-    lam, mu = p.lame
-    e11, e22, e12 = R[0], R[3], 0.5 * (R[1] + R[2])
-    tr = e11 + e22
-    s11, s22, s12 = lam * tr + 2 * mu * e11, lam * tr + 2 * mu * e22, 2 * mu * e12
-    w = p.thickness * quad.weights[:, None]
-    KG = np.zeros((k, m, m))
-    for gl, gn, s in ((0, 0, s11), (1, 1, s22), (0, 1, s12), (1, 0, s12)):
-        for c in (0, 2):   # displacement component x (rows 0–1) and y (rows 2–3)
-            A, B = H[c + gl], H[c + gn]                # (nq, m): ∂_l φ_a,c and ∂_n φ_b,c
-            KG += np.einsum("qi,qa,qb->iab", w * s, A, B, optimize=True)
-    return 0.5 * (KG + KG.transpose(0, 2, 1))
-
+from ..body.quadrature import QuadratureGradient
 
 
 # finite-difference size of the preload strain and of the shape gradients: strain ~1e-6, so the
@@ -68,7 +46,7 @@ def _first_piola(material, H):
 def stretch_stiffness(mesh, V, material, p, Phi: np.ndarray, responses: np.ndarray) -> np.ndarray:
     """D (k, m, m): Φᵀ [d K_T(I + t ε_i)/dt at 0] Φ, the derivative of the full model's own
     tangent (Neo-Hookean, its quadrature rule) along the *strain* ε_i = sym ∇u_i of each static
-    response: the geometric stiffness K_geo(σ_i) of `geometric_stiffness` plus the
+    response: the geometric stiffness K_geo(σ_i) of the SID matrices above plus the
     initial-stretch and material terms of the same order (which for a stretched rod's axial
     modes cancel most of K_geo: Neo-Hookean softens in tension). The local rotation of u_i is
     left out: in the linear floating frame it would only rotate the tangent (a commutator that

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .params import PendulumParams
+from ..params import PendulumParams
 
 
 def rod_length(p: PendulumParams) -> float:

@@ -1,6 +1,6 @@
 """Fidelity "auto": the cheapest model accurate enough for the scene, handed over during the run.
 
-Cost per simulated second, measured (benchmarks/results/fmu_cost.csv, reduced_cost.csv): the
+Cost per simulated second, measured (benchmarks/results/fmu_cost.csv): the
 reduced model is the cheapest model with gravity on (it is cheaper than the rigid ODE's DOP853
 step and reproduces the full FEM's θ to far below 1e-4 rad wherever it is valid), the full FEM
 is 10²–10³ times dearer. So:
@@ -31,10 +31,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .errors import StepFailure
+from typing import Callable
+
+from ..errors import StepFailure
+from ..params import PendulumParams
+from ..reduced.model import TooSoftForReduced
+from ..stepping import check_initial, check_inputs, check_positive
 from .handover import reduced_fields, reduced_state
-from .params import PendulumParams
-from .stepping import check_initial, check_inputs, check_positive
 
 HANDOVER = 0.8      # reduced → full above this share of the reduced model's validated range
 HAND_BACK = 0.5     # full → reduced below this share ...
@@ -42,24 +45,44 @@ CALM_TIME = 0.2     # ... held for this long [s]
 HAND_BACK_ENERGY = 0.25  # ... if the projected state's energy is off by less than this share
                          # of the elastic energy
 ABSURD_SAG = 0.5    # refuse a body whose linear static sag exceeds this share of its length
-ACTIVE_CODES = {"rigid": 0, "reduced": 1, "full": 2}
+MEMBERS = ("rigid", "reduced", "full")  # the fidelities auto chooses among
 _DELEGATED = frozenset(("t", "theta", "omega", "alpha", "energy", "angular_momentum",
                         "max_von_mises", "tip_deflection", "root_strain"))
 
 
 @dataclass
 class AutoState:
+    """The state of fidelity auto: the active model's name and state, and since when [s] the full
+    model's motion allows handing back (inf: not calm)."""
     active: str           # "rigid" | "reduced" | "full"
     sub: object           # the active model's state
     calm_since: float     # time since when the full model's motion allows handing back [s]
 
 
 class AutoPendulum:
-    """The fidelity protocol (fidelity.py) over rigid, reduced and full models of one body."""
+    """The fidelity protocol (`fidelity`) over rigid, reduced and full models of one body.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The body.
+    theta0, omega0 : float
+        Initial rigid angle [rad] and rate [rad/s].
+    options : SolverOptions or None
+        The full model's settings.
+    theta_tol : float
+        The accuracy of θ the chosen model must keep [rad].
+    Mz_max : float
+        A bound of |Mz| over the run [N m] (0: unknown).
+    factory : callable
+        ``factory(name, params, theta0, omega0, options)`` builds the member model `name`
+        (one of MEMBERS); `fidelity.make_model` passes itself.
+    """
 
     def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0,
-                 options=None, theta_tol: float = 1e-4, Mz_max: float = 0.0):
-        from .reduced import ReducedPendulum, TooSoftForReduced
+                 options=None, theta_tol: float = 1e-4, Mz_max: float = 0.0, *,
+                 factory: Callable):
+        self._factory = factory
         self.p = params.validate()
         self.theta0, self.omega0 = check_initial(theta0, omega0)
         self.theta_tol = check_positive("theta_tol", theta_tol)
@@ -70,7 +93,7 @@ class AutoPendulum:
         self.models = {}
         self.events: list[tuple[float, str, str, str]] = []
         try:
-            red = self.models["reduced"] = ReducedPendulum(self.p, self.theta0, self.omega0)
+            red = self._model("reduced")
             used = 1.0 - red.validity_margin(self.omega0, 0.0)
             self.initial, why = ("reduced", "the reduced model accepts the body") \
                 if used <= HANDOVER else ("full", f"the body at rest uses {used:.2g} of the "
@@ -90,8 +113,8 @@ class AutoPendulum:
     # ------------------------------------------------------------------ models
     def _model(self, name: str):
         if name not in self.models:
-            from .fidelity import make_model
-            self.models[name] = make_model(name, self.p, self.theta0, self.omega0, self.options)
+            self.models[name] = self._factory(name, self.p, self.theta0, self.omega0,
+                                              self.options)
         return self.models[name]
 
     def _rigid_suffices(self) -> bool:
@@ -112,14 +135,17 @@ class AutoPendulum:
 
     # ------------------------------------------------------------------ state
     def reset(self):
+        """Back to the initial model at (θ0, ω0), t = 0."""
         self._model(self.initial).reset()
         self._active, self._calm_since = self.initial, math.inf
 
     def get_state(self) -> AutoState:
+        """A copy of the state (`AutoState`): restoring it replays bit for bit, across hand-overs."""
         return AutoState(self._active, self.model.get_state(), self._calm_since)
 
     def set_state(self, state: AutoState):
-        if state.active not in ACTIVE_CODES:
+        """Restore a state of `get_state` (ValueError for an unknown active model)."""
+        if state.active not in MEMBERS:
             raise ValueError(f"unknown active model {state.active!r}")
         self._model(state.active).set_state(state.sub)
         self._active, self._calm_since = state.active, float(state.calm_since)
@@ -127,6 +153,7 @@ class AutoPendulum:
     # ------------------------------------------------------------------ outputs
     @property
     def rigid(self):
+        """The rigid properties of the active model's mesh (`rigid.RigidProperties`)."""
         return self.model.rigid
 
     @property
@@ -136,6 +163,7 @@ class AutoPendulum:
 
     @property
     def stats(self) -> dict:
+        """Work counters of each member model built so far, by name."""
         return {name: dict(m.stats) for name, m in self.models.items() if hasattr(m, "stats")}
 
     def __getattr__(self, name):
@@ -146,6 +174,7 @@ class AutoPendulum:
 
     # ------------------------------------------------------------------ stepping
     def step(self, Mz: float, dt: float):
+        """Advance by dt [s] with Mz [N m] held, as one communication step (`advance`)."""
         self.advance(Mz, dt, dt)
 
     def advance(self, Mz: float, H: float, dt_max: float):

@@ -11,12 +11,15 @@ from __future__ import annotations
 import numpy as np
 from ngsolve import Det, Id, Inv, log, sqrt
 
-from .params import PendulumParams
+from ..params import PendulumParams
 
 _BETA_ZERO = 1e-12  # ν = 0 gives β = 0, where the energy takes its logarithmic limit
 
 
 class NeoHookean:
+    """Compressible Neo-Hookean law in plane stress (module docstring) with the Lamé parameters (λ*,
+    μ) of the parameters p; its methods give NGSolve coefficient functions or, with the
+    _components suffix, NumPy arrays at many points."""
     def __init__(self, p: PendulumParams):
         self.lam, self.mu = p.lame
         self.beta = self.lam / (2.0 * self.mu)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .corotation import perp, rotate_by
+from ..body.corotation import perp, rotate_by
+from ..reduced.model import ReducedState
 
 
 def reduced_fields(red) -> tuple[np.ndarray, np.ndarray]:
@@ -24,7 +25,6 @@ def reduced_state(red, t: float, theta: float, u: np.ndarray, v: np.ndarray, L: 
                   Mz_last: float, work: float):
     """The reduced state (`ReducedState`) closest to a global field (u, v) (n,) at the frame
     angle θ (the full model's best-fit proxy) with angular momentum L."""
-    from .reduced import ReducedState
     X, M, Phi = red.ops.X, red.ops.M, red.modes.Phi
     ub = rotate_by(X + u, -theta) - X
     vb = rotate_by(v, -theta)

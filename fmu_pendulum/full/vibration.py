@@ -21,35 +21,27 @@ communication step from the state alone (no extra solve):
   first mode (exact for the midpoint rule: a rotation by 2·atan(γΩ₁h/2) per stage γh), so a
   resolved mode (very_soft, Ω₁h = 0.41) weighs little.
 
-Measured at the defaults (H = 0.01, 1 s; probes of this session, the flex_cost table in
-docs/benchmarks.md): the scenes that meet 1e-4 rad without refinement have Q ≤ 1.6e-3
-(slender_torque's maximum; median 8.5e-5), very_soft ≤ 1.2e-3, soft ≤ 4.2e-4, steel_torque ≤ 2e-7;
-the two that do not have medians of 1.7e-3 (slender_2mm_torque, 1.5e-3 at its first step) and
-~1e-2 (soft_torque). The refinement switches on above EXCITED_COUPLING and off below
-EXCITED_RELEASE (hysteresis: Q passes through zero twice per vibration period); the state
+The thresholds come from the flexible scenes at the defaults, run with the rule on and off
+(benchmarks/excited_rule.py): the scenes that meet 1e-4 rad without refinement stay below
+EXCITED_COUPLING for most of their steps, the two that do not (soft_torque, slender_2mm_torque)
+exceed it from their first step. The refinement switches on above EXCITED_COUPLING and off
+below EXCITED_RELEASE (hysteresis: Q passes through zero twice per vibration period); the state
 carries the flag, so replays are bit for bit. While on, the communication step is taken in
-internal steps of at most EXCITED_DT with Suzuki's composition. Why it must be on from the first
-step: a run that starts coarse keeps the wrong vibration phase (slender_2mm_torque refined from
-its fourth step: 1.0e-4 rad and 7 rejected steps; from the first: 4.8e-5 and none). EXCITED_DT
-from suzuki4 on soft_torque's default mesh: 0.005 / 0.0033 / 0.0025 / 0.0017 s are 1.1e-3 /
-2.0e-4 / 7.4e-5 / 2.2e-5 rad off 0.00125 s (fourth order); on the 2 mm rod 0.0025 s is 9.9e-5 off.
-Against the converged references (twice-finer mesh): soft_torque 9.6e-3 -> 4.1e-5 rad at ~5x the
-cost, slender_2mm_torque 3.1e-4 -> 4.8e-5 at ~0.7x (the refined steps converge without the
-default step's rejections). With EXCITED_COUPLING at 1e-3 the rule also refines 10 % of
-slender_torque's steps (+30-50 % cost, θ unchanged at 5.8e-5) and 5 of very_soft's 200
-(benchmarks/results/excited_rule.md: every scene with the rule on and off).
+internal steps of at most EXCITED_DT with Suzuki's composition, the step that keeps
+soft_torque within 1e-4 rad of its converged reference. It must be on from the first step: a
+run that starts coarse keeps the wrong vibration phase.
 
-Bodies whose cantilever estimate of the first frequency (beam.py, 4-6x below the pinned body's
-Ω₁ on the scenes) exceeds GATE_OMEGA skip the check and never compute the mode: the steel
-default (estimate 1,400 rad/s, Ω₁ = 5,940) has Q ≤ 2e-7 under ±2 N m, four decades below.
+Bodies whose cantilever estimate of the first frequency (`body.beam`, 4-6x below the pinned
+body's Ω₁ on the scenes) exceeds GATE_OMEGA skip the check and never compute the mode: the steel
+default (estimate 1,400 rad/s) has Q four decades below EXCITED_COUPLING under ±2 N m.
 """
 from __future__ import annotations
 
 import functools
 import math
 
-from .beam import cantilever_frequency
-from .corotation import rotate_by
+from ..body.beam import cantilever_frequency
+from ..body.corotation import rotate_by
 
 EXCITED_COUPLING = 1e-3  # Q above which the step is refined [rad/s]
 EXCITED_RELEASE = 2e-4   # ... and below which a refined run goes back to the default step
@@ -66,42 +58,60 @@ def phase_error(gammas, x: float) -> float:
 
 
 class FirstModeMonitor:
-    """Q of the module docstring for a full model's state; the first mode is computed on first
-    use (`modes.compute_basis`, 0.1-0.3 s on the default meshes)."""
+    """Q of the module docstring for the states of one full model.
 
-    def __init__(self, model):
-        self.m = model
-        self.active = cantilever_frequency(model.p) <= GATE_OMEGA
+    Parameters
+    ----------
+    p : PendulumParams
+        The body's parameters (the gate on the cantilever frequency estimate).
+    ops : LinearOperators
+        The body's operators (reference positions, drive traction per unit torque).
+    mass : scipy.sparse matrix, shape (n, n)
+        The mass matrix M [kg].
+    gravity_load : ndarray, shape (n,), or None
+        The gravity load [N] (None: gravity off).
+    energy_scale : float
+        m g₀ ℓ [J].
+    first_mode : callable
+        Returns the body's `ModalBasis` with its first normal mode; called on first use (0.1-0.3 s
+        on the default meshes).
+    """
+
+    def __init__(self, p, ops, mass, gravity_load, energy_scale: float, first_mode):
+        self.p, self.ops, self.M, self.f_grav = p, ops, mass, gravity_load
+        self.energy_scale = energy_scale
+        self._first_mode = first_mode
+        self.active = cantilever_frequency(p) <= GATE_OMEGA
 
     @functools.cached_property
     def _mode(self):
-        m = self.m
-        basis = m.modes
+        basis = self._first_mode()
         phi = basis.Phi[:, 0]
         w1 = 2.0 * math.pi * float(basis.frequencies[0])
-        Mphi = m._M @ phi
-        b_drive = float(phi @ m.ops.f_torque)
-        b_centrifugal = float(Mphi @ m._X)
+        Mphi = self.M @ phi
+        b_drive = float(phi @ self.ops.f_torque)
+        b_centrifugal = float(Mphi @ self.ops.X)
         return phi, Mphi, w1, b_drive, b_centrifugal
 
     def energy(self, state, omega: float, Mz: float) -> float:
-        """E₁ [J] of the state with the torque Mz [N m] held over the next step."""
-        m = self.m
+        """E₁ [J] of the full model's state (`FEMState`) with the torque Mz [N m] held over the
+        next step."""
         phi, Mphi, w1, b_drive, b_cf = self._mode
-        nV = m.nV
-        u_body = rotate_by(m._X + state.u[:nV], -state.theta) - m._X
+        X = self.ops.X
+        nV = X.shape[0]
+        u_body = rotate_by(X + state.u[:nV], -state.theta) - X
         q = float(Mphi @ u_body)
         qd = 0.0 if state.du_bar is None else float(Mphi @ state.du_bar[:nV])
         load = omega * omega * b_cf
         phi_world = None
-        if m._f_grav is not None:
+        if self.f_grav is not None:
             phi_world = rotate_by(phi, state.theta)  # φᵀ R(−θ) f = (R(θ) φ)ᵀ f
-            load += float(phi_world @ m._f_grav)
-        if m.p.follower:
+            load += float(phi_world @ self.f_grav)
+        if self.p.follower:
             load += Mz * b_drive
         elif Mz != 0.0:
             phi_world = rotate_by(phi, state.theta) if phi_world is None else phi_world
-            load += Mz * float(phi_world @ m.ops.f_torque)
+            load += Mz * float(phi_world @ self.ops.f_torque)
         q_s = load / (w1 * w1)
         return 0.5 * qd * qd + 0.5 * w1 * w1 * (q - q_s) ** 2
 
@@ -114,4 +124,4 @@ class FirstModeMonitor:
         w1 = self._mode[2]
         phase = min(1.0, phase_error(gammas, w1 * h) * w1 * PHASE_HORIZON)
         spin = max(abs(omega), abs(omega + alpha * SPIN_LOOKAHEAD))
-        return self.energy(state, omega, Mz) / self.m.mgl * spin * spin / w1 * phase
+        return self.energy(state, omega, Mz) / self.energy_scale * spin * spin / w1 * phase

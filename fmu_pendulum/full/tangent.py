@@ -15,10 +15,9 @@ import numpy as np
 from ngsolve import (BilinearForm, GridFunction, Grad, Id, IfPos, InnerProduct, Parameter,
                      Variation, ds, dx)
 
-from . import elastic
-from .geometry import HINGE
-
-from .corotation import perp
+from ..body.corotation import perp
+from ..body.geometry import HINGE
+from .elastic import DC2_MIN
 
 
 class CorotatedTangent:
@@ -80,12 +79,12 @@ class ExactTangent:
         C, Cn = Fn1.trans * Fn1, Fn.trans * Fn
         C_avg = 0.5 * (C + Cn)
         S = material.pk2(C_avg)
-        # with the discrete-gradient correction of elastic.py where it applies: without it the
-        # tangent was 10-25 % off the residual's derivative on the very soft body (finite
-        # differences along the update), and full Newton converged linearly or not at all
+        # the derivative of the residual's own stress, with the discrete-gradient correction of
+        # `elastic` where it applies: without it the tangent is off by O(|ΔC|) on a soft body,
+        # and full Newton converges linearly or not at all
         dC = C - Cn
         dc2 = InnerProduct(dC, dC)
-        on = IfPos(dc2 - elastic._DC2_MIN, 1.0, 0.0)
+        on = IfPos(dc2 - DC2_MIN, 1.0, 0.0)
         alpha = 2.0 * (material.energy(C) - material.energy(Cn) - 0.5 * InnerProduct(S, dC)) \
             / (on * dc2 + (1.0 - on))
         P = (Id(2) + 0.5 * (Grad(u) + Grad(u_old))) * (S + on * alpha * dC)

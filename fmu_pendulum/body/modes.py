@@ -29,13 +29,16 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .corotation import perp
-from .linear import LinearOperators
+from .operators import LinearOperators
 
 _DEPENDENT = 1e-8  # relative M-norm left after projection below which a vector is in the span
 
 
 @dataclass(frozen=True)
 class ModalBasis:
+    """Body-frame shapes of the reduced model: Phi (n, m) M-orthonormal, dof layout [x | y]; omega2
+    (m,) Ω² [rad²/s²], ascending within each block; the first n_normal columns are exact normal
+    modes with frequencies (n_normal,) [Hz]."""
     Phi: np.ndarray          # (n, m) body-frame shapes, M-orthonormal, dof layout [x | y]
     omega2: np.ndarray       # (m,) Ω² [rad²/s²], ascending within each block
     n_normal: int            # the first n_normal columns are exact normal modes
@@ -47,7 +50,7 @@ def frame_constraints(ops: LinearOperators) -> np.ndarray:
     return np.vstack([ops.B, ops.M @ perp(ops.X)])
 
 
-class _ConstrainedSolver:
+class ConstrainedSolver:
     """Solves K u + Cᵀ μ = f, C u = 0 (C = [B; s], `frame_constraints`) with one sparse LU.
 
     The mean-axis row s = M J X is dense, and a dense row in a sparse LU fills the factor (12 s
@@ -72,6 +75,7 @@ class _ConstrainedSolver:
         self._rs = float(self.r @ self.s)
 
     def solve(self, f: np.ndarray) -> np.ndarray:
+        """u (n, k) with K u + Cᵀμ = f, C u = 0 for the loads f (n,) or (n, k) [m]."""
         f = np.atleast_2d(f.T).T
         g = f - np.outer(self.s, (self.r @ f) / self._rs)      # inertia relief s μ_s
         rhs = np.vstack([g, np.zeros((self.nc, f.shape[1]))])
@@ -80,14 +84,14 @@ class _ConstrainedSolver:
 
 
 def compute_basis(ops: LinearOperators, n_modes: int, loads: list[np.ndarray],
-                  solver: "_ConstrainedSolver | None" = None) -> ModalBasis:
+                  solver: "ConstrainedSolver | None" = None) -> ModalBasis:
     """Normal modes (eigsh, shift-invert at σ = 0 on the constrained space) plus static modes.
 
     loads: body-frame load vectors (n,), each contributes at most one static correction shape.
     """
     if n_modes < 0:
         raise ValueError(f"n_modes must be >= 0, got {n_modes!r}")
-    solver = solver or _ConstrainedSolver(ops, frame_constraints(ops))
+    solver = solver or ConstrainedSolver(ops, frame_constraints(ops))
     M = ops.M
     n = M.shape[0]
     blocks = []

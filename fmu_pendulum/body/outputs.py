@@ -1,6 +1,6 @@
 """Field outputs on request, the same for every FEM fidelity: displacement, stress, elastic outputs.
 
-`FieldOutputs` gives a model `displacement()`, `stress()`, `max_von_mises()`, `tip_deflection()`,
+`ElasticOutputs` gives a model `displacement()`, `stress()`, `max_von_mises()`, `tip_deflection()`,
 `root_strain()` and `modal` from its `displacement_vector()` (global displacement coefficients on
 `self.ops.V` [m]), `theta`, mesh, material and order: Cauchy stress interpolated and von Mises
 (plane stress) projected into H1 of the mesh order; the tip deflection from the head's mean
@@ -32,7 +32,7 @@ def stress_fields(mesh, material, order: int, displacement):
     return sig, vm
 
 
-class FieldOutputs:
+class ElasticOutputs:
     """Field outputs of a model with `ops` (LinearOperators), `mesh`, `material`, `p` and
     `displacement_vector()`."""
 

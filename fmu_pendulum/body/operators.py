@@ -24,7 +24,7 @@ from ngsolve import (BilinearForm, CF, GridFunction, IfPos, InnerProduct, Integr
 from .corotation import perp
 from .geometry import HINGE
 from .material import NeoHookean
-from .params import PendulumParams
+from ..params import PendulumParams
 from .quadrature import elastic_rules
 from .sparse import to_csr
 
@@ -43,6 +43,8 @@ def torque_normalisation(mesh, p: PendulumParams) -> float:
 
 @dataclass
 class LinearOperators:
+    """The operators and loads of the body on its reference configuration (module docstring), on the
+    vector space V with dof layout [x-components | y-components]."""
     V: object              # NGSolve VectorH1 space; dof layout [x-components | y-components]
     K: sp.csr_matrix       # small-strain stiffness [N/m]
     M: sp.csr_matrix       # consistent mass [kg]
@@ -70,16 +72,15 @@ class LinearOperators:
         return self.M @ self.X
 
 
-def assemble(mesh, p: PendulumParams, energy_thickness: float | None = None) -> LinearOperators:
-    """Assemble the operators; energy_thickness overrides the factor h on the strain energy
-    (1.0 reproduces the tutorial's missing-thickness error)."""
-    h_e = p.thickness if energy_thickness is None else energy_thickness
+def assemble(mesh, p: PendulumParams) -> LinearOperators:
+    """Assemble the operators of the body meshed by `mesh` (`geometry.make_mesh`) with the
+    parameters p; the strain energy carries the thickness h as inertia and gravity do."""
     mat = NeoHookean(p)
     V = VectorH1(mesh, order=int(p.order))
     n = V.ndof
     u, w = V.TnT()
     k = BilinearForm(V, symmetric=False)
-    k += h_e * InnerProduct(mat.hooke(Sym(Grad(u))), Sym(Grad(w))) \
+    k += p.thickness * InnerProduct(mat.hooke(Sym(Grad(u))), Sym(Grad(w))) \
         * dx(intrules=elastic_rules(mesh, p.order))
     k.Assemble()
     m = BilinearForm(V)

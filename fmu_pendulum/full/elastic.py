@@ -10,7 +10,7 @@ internal work over the step is ∫ ½ S_algo : ΔC = ∫ W(C) − W(C_n): the st
 exactly for any hyperelastic W, not only to O(|ΔC|³) as with S(C_avg) alone (the soft body under
 the ±2 N m square wave drifted by 8e-4 of m g ℓ with it). S_algo is symmetric, so angular
 momentum stays exact. Where |ΔC| < 1e-4 the correction (O(|ΔC|²) relative) is left out: there it
-would be round-off (`_DC2_MIN`).
+would be round-off (`DC2_MIN`).
 `begin_step(u_n)` caches F_n, C_n and W(C_n) at the points; `force(u)` is then two sparse
 products and a few array operations (quadrature.py). The strain energy uses the same rule, so
 the energy the scheme conserves is the one reported.
@@ -19,25 +19,42 @@ from __future__ import annotations
 
 import numpy as np
 
-from .material import NeoHookean
-from .quadrature import QuadratureGradient
+from ..body.material import NeoHookean
+from ..body.quadrature import QuadratureGradient
 
 
-# the discrete-gradient correction is applied only where |ΔC| > 1e-4 (|ΔC|² > _DC2_MIN): its
+# the discrete-gradient correction is applied only where |ΔC| > 1e-4 (|ΔC|² > DC2_MIN): its
 # numerator W(C) − W(C_n) − ½ S:ΔC is O(|ΔC|³) μ but carries a round-off of ~ε_mach μ, so below
 # that its quotient is noise (on steel, |ΔC| ~ 1e-7, it would be 0.4 % of the stress); the
 # energy error left there is O(|ΔC|³) μ per step, < 1e-12 μ
-_DC2_MIN = 1e-8
+DC2_MIN = 1e-8
 
 
 class ElasticForce:
-    """Elastic force and energy of displacement coefficient vectors (n,) on the space V."""
+    """Elastic force and energy of displacement coefficient vectors (n,) on the space V.
 
-    def __init__(self, mesh, V, material: NeoHookean, order: int, thickness: float):
+    Parameters
+    ----------
+    mesh, V
+        The NGSolve mesh and its vector H1 space (dof layout [x-components | y-components]).
+    material : NeoHookean
+        The material law.
+    order : int
+        The polynomial order (sets the quadrature rule, `body.quadrature.elastic_rules`).
+    thickness : float
+        The out-of-plane thickness h [m].
+    dc2_min : float
+        |ΔC|² below which the discrete-gradient correction is left out (DC2_MIN; ``inf``
+        switches the correction off, as the tests that isolate it do).
+    """
+
+    def __init__(self, mesh, V, material: NeoHookean, order: int, thickness: float,
+                 dc2_min: float = DC2_MIN):
         self.quad = QuadratureGradient(mesh, V, int(order))
         self.rules = self.quad.rules
         self.material = material
         self.h = float(thickness)
+        self.dc2_min = float(dc2_min)
         self._old = None
 
     @staticmethod
@@ -60,7 +77,7 @@ class ElasticForce:
                                            0.5 * (c22 + d22))
         e11, e12, e22 = c11 - d11, c12 - d12, c22 - d22        # ΔC
         dc2 = e11 * e11 + 2.0 * e12 * e12 + e22 * e22           # ΔC : ΔC
-        big = np.flatnonzero(dc2 > _DC2_MIN)
+        big = np.flatnonzero(dc2 > self.dc2_min)
         if big.size:  # the discrete-gradient correction where it is above round-off
             a11, a12, a22 = e11[big], e12[big], e22[big]
             work = 0.5 * (s11[big] * a11 + 2.0 * s12[big] * a12 + s22[big] * a22)  # ½ S:ΔC
