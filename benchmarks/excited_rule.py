@@ -16,7 +16,6 @@ Results: benchmarks/results/excited_rule.{csv,md} with machine and settings in t
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -24,9 +23,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info, parse_or_work, run_worker, source_hash, write_csv  # noqa: E402
-from flex_cost import REF_CACHE, reference_settings  # noqa: E402
+from common import (RESULTS, parse_or_work, result_header, run_worker, seal,  # noqa: E402
+                    source_hash, write_csv, write_md)
+from flex_cost import REF_CACHE, load_references, reference_settings  # noqa: E402
 from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
+
+OUTPUTS = ("excited_rule.csv", "excited_rule.md")
 
 
 def worker(c: dict) -> dict:
@@ -35,7 +37,7 @@ def worker(c: dict) -> dict:
     opt = SolverOptions() if c["rule"] else SolverOptions(excited_dt=None)
     m = FullPendulum(PendulumParams(**over), theta0, options=opt)
     if not m.vibration.active:
-        return {"gated": True}
+        return {"gated": True, "source_hash": source_hash()}
     law = hold_law(m.rigid) if torque == "hold" else (lambda th, om, t: torque(t))
     qs, coupling = [], m.vibration.coupling
 
@@ -61,9 +63,12 @@ def main(argv=None):
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
-    info, t0 = machine_info(), time.perf_counter()
-    refs = json.loads(REF_CACHE.read_text())
-    rows = []
+    info, t0 = result_header("excited_rule"), time.perf_counter()
+    refs = load_references(info)  # only references of the same model sources and machine
+    if not refs:
+        print(f"no references of these model sources in {REF_CACHE.name}: no theta errors "
+              "(python -m benchmarks flex_cost --references-only computes them)", flush=True)
+    rows, hashes = [], []
     for scene in SCENES:
         if a.only and scene not in a.only.split(","):
             continue
@@ -81,6 +86,7 @@ def main(argv=None):
                 if rule:
                     continue
                 break
+            hashes.append(r["source_hash"])
             if r.get("gated"):
                 row["gated"] = True
                 break
@@ -95,7 +101,7 @@ def main(argv=None):
                 q = np.array(r["q"])
                 row.update(q_median=float(np.median(q)), q_p90=float(np.percentile(q, 90)),
                            q_max=float(q.max()), excited_steps=st["excited_steps"],
-                           comm_steps=len(q), source_hash=r["source_hash"])
+                           comm_steps=len(q))
                 print(f"{scene} rule on: {r['wall_per_sim_s']:.2f} s/s, "
                       f"{st['excited_steps']}/{len(q)} refined", flush=True)
                 if st["excited_steps"] == 0:
@@ -105,10 +111,10 @@ def main(argv=None):
         if "on_wall_per_sim_s" in row and "off_wall_per_sim_s" in row:
             row["cost_on_over_off"] = row["on_wall_per_sim_s"] / row["off_wall_per_sim_s"]
         rows.append(row)
-    header = dict(info, benchmark="python benchmarks/excited_rule.py",
-                  settings=f"H {H} s, scheme auto, dt_max 0.04, default meshes; references of "
-                           f"{REF_CACHE.name} (flex_cost.py)",
-                  total_wall_s=round(time.perf_counter() - t0, 1))
+    header = seal(dict(info, settings=f"H {H} s, scheme auto, dt_max 0.04, default meshes; "
+                                      f"references of {REF_CACHE.name} (flex_cost.py)"
+                                      + ("" if refs else ": none of these model sources"),
+                       total_wall_s=round(time.perf_counter() - t0, 1)), hashes)
     cols = ["scene", "q_median", "q_p90", "q_max", "excited_steps", "comm_steps",
             "on_theta_err", "off_theta_err", "on_wall_per_sim_s", "off_wall_per_sim_s",
             "cost_on_over_off", "on_rejections", "off_rejections", "on_newton_per_stage",
@@ -116,8 +122,7 @@ def main(argv=None):
     write_csv(RESULTS / "excited_rule.csv", rows, header, cols)
     md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     md += ["| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |" for r in rows]
-    text = "\n".join(f"<!-- {k}: {v} -->" for k, v in header.items()) + "\n\n" + "\n".join(md)
-    (RESULTS / "excited_rule.md").write_text(text + "\n")
+    write_md(RESULTS / "excited_rule.md", header, "\n".join(md))
     print("\n".join(md))
 
 

@@ -27,7 +27,6 @@ Results: benchmarks/results/flex_cost.{csv,md} with machine and settings in the 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -36,9 +35,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worker,  # noqa: E402
-                    source_hash, write_csv)
+from common import (RESULTS, compatible, parse_or_work, peak_rss_mb, read_json,  # noqa: E402
+                    result_header, run_worker, seal, source_hash, write_csv, write_json,
+                    write_md)
 from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
+
+OUTPUTS = ("flex_cost.csv", "flex_cost.md", "flex_choice.csv", "flex_references.json",
+           "flex_cost_quick.csv", "flex_cost_quick.md")
 
 REF_DT = 0.0025
 # scenes whose yoshida4 0.0025 s run is more than 1e-5 rad off suzuki4 at 0.000625 s on the same
@@ -57,6 +60,17 @@ def reference_settings(scene: str) -> list:
     return ["suzuki4", REF_FINE_DT, REF_MESH] if scene in REF_FINE else \
         ["yoshida4", REF_DT, REF_MESH]
 REF_CACHE = RESULTS / "flex_references.json"  # θ and tip of every converged reference
+
+
+def load_references(header: dict) -> dict:
+    """scene -> stored reference of REF_CACHE, if it was computed on the model sources and the
+    machine of `header` (else none: a table does not mix sources or machines)."""
+    if not REF_CACHE.exists():
+        return {}
+    stored = read_json(REF_CACHE)
+    if not isinstance(stored, dict) or not compatible(stored.get("header"), header):
+        return {}
+    return stored.get("references", {})
 THETA_TOL = 1e-4  # auto's default theta_tol [rad]
 # the other fidelities at their defaults (fidelity.make_model), for the brute-force choice of the
 # cheapest one that meets THETA_TOL against the reference; "default" is the full model
@@ -209,13 +223,12 @@ def choice(results, failed):
     return rows
 
 
-def report(rows, info, total, quick, choice_rows=()):
-    header = dict(info, benchmark="python benchmarks/flex_cost.py" + (" --quick" if quick else ""),
-                  settings=f"H {H} s; default: scheme auto, dt_max 0.04, the body's default mesh; "
-                           f"reference: maxh/2, yoshida4, dt_max {REF_DT} "
-                           f"(suzuki4, dt_max {REF_FINE_DT} on {', '.join(sorted(REF_FINE))})",
-                  total_wall_s=total,
-                  model_source_hashes=",".join(sorted({r.get("source_hash", "?") for r in rows})))
+def report(rows, info, total, quick, choice_rows=(), hashes=()):
+    header = seal(dict(info, settings=f"H {H} s; default: scheme auto, dt_max 0.04, the body's "
+                                      f"default mesh; reference: maxh/2, yoshida4, dt_max {REF_DT} "
+                                      f"(suzuki4, dt_max {REF_FINE_DT} on "
+                                      f"{', '.join(sorted(REF_FINE))})",
+                       total_wall_s=total), hashes)
     write_csv(RESULTS / f"flex_cost{'_quick' if quick else ''}.csv", rows, header)
     cols = ["scene", "ndof", "wall_per_sim_s", "wall_over_steel", "newton_per_stage",
             "refreshes_per_sim_s", "full_newton_per_sim_s", "rejections", "theta_err_vs_converged",
@@ -232,8 +245,7 @@ def report(rows, info, total, quick, choice_rows=()):
                "| " + " | ".join(cc) + " |", "|" + "---|" * len(cc)]
         md += ["| " + " | ".join(_fmt(r.get(c, "")) for c in cc) + " |" for r in choice_rows]
         write_csv(RESULTS / "flex_choice.csv", choice_rows, header)
-    text = "\n".join(f"<!-- {k}: {v} -->" for k, v in header.items()) + "\n\n" + "\n".join(md)
-    (RESULTS / f"flex_cost{'_quick' if quick else ''}.md").write_text(text + "\n")
+    write_md(RESULTS / f"flex_cost{'_quick' if quick else ''}.md", header, "\n".join(md))
     print("\n".join(md))
 
 
@@ -250,16 +262,15 @@ def main(argv=None):
                     "(default: all)")
     ap.add_argument("--reuse-references", action="store_true",
                     help=f"take the references stored in {REF_CACHE.name} by an earlier run "
-                    "(the reference is the physics, not the code under test) instead of "
-                    "recomputing them")
+                    "on the same model sources and machine instead of recomputing them")
     ap.add_argument("--references-only", action="store_true",
                     help=f"compute the references (of --references) into {REF_CACHE.name} and stop")
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
-    info, t_start, results = machine_info(), time.perf_counter(), {}
+    info, t_start, results = result_header("flex_cost"), time.perf_counter(), {}
     failed = []
-    cache = json.loads(REF_CACHE.read_text()) if REF_CACHE.exists() else {}
+    cache = load_references(info)
     for i, c in enumerate(configurations(a.quick, a.only, a.references, a.references_only)):
         stored = cache.get(c["scene"], {})
         if c["kind"] == "reference" and a.reuse_references and stored and \
@@ -279,17 +290,15 @@ def main(argv=None):
             cache[c["scene"]] = {k: r[k] for k in ("theta", "tip", "wall_per_sim_s",
                                                   "newton_per_stage", "ndof", "source_hash")}
             cache[c["scene"]]["settings"] = reference_settings(c["scene"])
-            REF_CACHE.write_text(json.dumps(cache))
+            write_json(REF_CACHE, info, {"references": cache})
         print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
               f"{r['newton_per_stage']:.2f} it/stage, dofs {r['ndof']}", flush=True)
     if a.references_only:
         return
     rows = analyse({k: v for k, v in results.items() if k[1] not in FIDELITIES})
-    for r in rows:
-        r["source_hash"] = results[(r["scene"], "default")]["source_hash"]
     rows += [dict(f, wall_per_sim_s=math.nan) for f in failed if f["kind"] == "default"]
     report(rows, info, round(time.perf_counter() - t_start, 1), a.quick,
-           choice(results, failed))
+           choice(results, failed), [r["source_hash"] for r in results.values()])
 
 
 if __name__ == "__main__":

@@ -29,7 +29,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
-from common import RESULTS, machine_info, write_csv  # noqa: E402
+from common import RESULTS, parse, result_header, seal, write_csv  # noqa: E402
+
+OUTPUTS = ("fmu_cost.csv",)
 
 # name: (fidelity, gravity, H [s], simulated time [s])
 CONFIGS = {
@@ -128,7 +130,8 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="0.5 s simulated, 1 repeat")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(RESULTS / "fmu_cost.csv"))
-    args = ap.parse_args(argv)
+    args = parse(ap, argv)
+    info = result_header("fmu_cost")
     import build_fmu
 
     repeats = 1 if args.quick else args.repeats
@@ -160,11 +163,11 @@ def main(argv=None):
     for row in rows:
         # per-step floor scaled to the row's step count: cost relative to the bare call chain
         row["ratio_to_floor_same_H"] = (row["us_per_step_fmu"] / rows[0]["us_per_step_fmu"])
-    header = dict(machine_info(), benchmark="fmu_cost", mesh="default (maxh 0.03, order 2)",
-                  torque="Mz = 0.2 sin(2 pi t) N m, held per step", repeats=repeats,
-                  loop="setReal(Mz), doStep, getReal(theta, omega) per step, fmpy FMU2Slave",
-                  floor_s_per_sim_s=f"{floor:.4f}",
-                  target="reduced <= 0.1 s wall per simulated second at H = 1 ms (issue 6)")
+    header = seal(dict(info, mesh="default (maxh 0.03, order 2)",
+                       torque="Mz = 0.2 sin(2 pi t) N m, held per step", repeats=repeats,
+                       loop="setReal(Mz), doStep, getReal(theta, omega) per step, fmpy FMU2Slave",
+                       floor_s_per_sim_s=f"{floor:.4f}",
+                       target="reduced <= 0.1 s wall per simulated second at H = 1 ms (issue 6)"))
     write_csv(Path(args.out), rows, header)
     print(f"wrote {args.out}")
 

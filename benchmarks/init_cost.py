@@ -18,7 +18,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import RESULTS, machine_info, peak_rss_mb, run_worker, write_csv  # noqa: E402
+from common import (RESULTS, add_run_args, peak_rss_mb, require_committed,  # noqa: E402
+                    result_header, run_worker, seal, source_hash, write_csv)
+
+OUTPUTS = ("init_cost.csv",)
 
 DEFAULT = ["full:0.03:2", "reduced:0.03:2", "full:0.01:2", "reduced:0.01:2", "full:0.005:2",
            "reduced:0.005:2", "full:0.0035:2", "reduced:0.0035:2", "full:0.03:4",
@@ -41,28 +44,30 @@ def worker(cfg: dict) -> dict:
     from ngsolve import VectorH1
     ndof = VectorH1(make_mesh(p), order=p.order).ndof + 2
     return {**cfg, "dofs": ndof, "estimate": est, "t_init": t_init, "rss_init_mb": rss_init,
-            "t_first_step": t_step, "rss_step_mb": peak_rss_mb()}
+            "t_first_step": t_step, "rss_step_mb": peak_rss_mb(), "source_hash": source_hash()}
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--worker")
     ap.add_argument("--configs", nargs="*", default=DEFAULT, help="fidelity:maxh:order")
-    a = ap.parse_args()
+    a = add_run_args(ap).parse_args()
     if a.worker:
         print(json.dumps(worker(json.loads(a.worker))))
         return
-    rows = []
+    require_committed(a.allow_dirty)
+    info, rows, hashes = result_header("init_cost"), [], []
     for c in a.configs:
         fid, maxh, order = c.split(":")
         cfg = {"fidelity": fid, "maxh": float(maxh), "order": int(order)}
         try:
             r = run_worker(Path(__file__), cfg, timeout=600)
+            hashes.append(r.pop("source_hash"))
         except Exception as e:
             r = {**cfg, "error": str(e)[-300:]}
         print(r, flush=True)
         rows.append(r)
-    write_csv(RESULTS / "init_cost.csv", rows, machine_info())
+    write_csv(RESULTS / "init_cost.csv", rows, seal(info, hashes))
 
 
 if __name__ == "__main__":

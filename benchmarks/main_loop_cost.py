@@ -32,7 +32,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info, parse_or_work, run_worker, source_hash, write_csv  # noqa: E402
+from common import (RESULTS, parse_or_work, result_header, run_worker, seal,  # noqa: E402
+                    source_hash, write_csv, write_md)
+
+OUTPUTS = ("main_loop_cost.csv", "main_loop_cost.md")
 
 H = 0.01
 DURATION = 5.0
@@ -113,7 +116,7 @@ def main(argv=None):
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
-    info, t0, rows = machine_info(), time.perf_counter(), []
+    info, t0, rows, hashes = result_header("main_loop_cost"), time.perf_counter(), [], []
     script = Path(__file__)
     for ctrl in CONTROLLERS:
         runs = {k: run_worker(script, dict(controller=ctrl, kind=k)) for k in KINDS}
@@ -121,6 +124,7 @@ def main(argv=None):
             ref = run_worker(script, dict(controller=ctrl, kind="yoshida4",
                                           torques=runs[k]["torques"], dt_max=REF_DT))
             err = np.max(np.abs(np.array(runs[k]["theta"]) - np.array(ref["theta"])))
+            hashes.append(ref["source_hash"])
             runs[k]["theta_err_vs_converged"] = float(err)
         tut = runs["tutorial"]["wall_per_sim_s"]
         for k in KINDS:
@@ -129,22 +133,20 @@ def main(argv=None):
                          "cpu_per_sim_s": r["cpu_per_sim_s"], "stages": r["stages"],
                          "newton_iterations": r["newton_iterations"],
                          "tutorial_over_this": tut / r["wall_per_sim_s"],
-                         "theta_err_vs_converged": r.get("theta_err_vs_converged", ""),
-                         "source_hash": r["source_hash"]})
+                         "theta_err_vs_converged": r.get("theta_err_vs_converged", "")})
+            hashes.append(r["source_hash"])
             print(rows[-1], flush=True)
-    header = dict(info, benchmark="python benchmarks/main_loop_cost.py",
-                  settings=f"steel default, gravity, theta 0 -> pi/2, {DURATION} s, H {H} s, "
-                           f"dt_max 0.04; reference: the auto/yoshida4 run's torques replayed, "
-                           f"yoshida4 at {REF_DT} s, same mesh",
-                  total_wall_s=round(time.perf_counter() - t0, 1))
+    header = seal(dict(info, settings=f"steel default, gravity, theta 0 -> pi/2, {DURATION} s, "
+                                      f"H {H} s, dt_max 0.04; reference: the auto/yoshida4 run's "
+                                      f"torques replayed, yoshida4 at {REF_DT} s, same mesh",
+                       total_wall_s=round(time.perf_counter() - t0, 1)), hashes)
     cols = ["controller", "kind", "wall_per_sim_s", "cpu_per_sim_s", "stages",
-            "newton_iterations", "tutorial_over_this", "theta_err_vs_converged", "source_hash"]
+            "newton_iterations", "tutorial_over_this", "theta_err_vs_converged"]
     write_csv(RESULTS / "main_loop_cost.csv", rows, header, cols)
     fmt = lambda v: f"{v:.3g}" if isinstance(v, float) else str(v)  # noqa: E731
     md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     md += ["| " + " | ".join(fmt(r.get(c, "")) for c in cols) + " |" for r in rows]
-    text = "\n".join(f"<!-- {k}: {v} -->" for k, v in header.items()) + "\n\n" + "\n".join(md)
-    (RESULTS / "main_loop_cost.md").write_text(text + "\n")
+    write_md(RESULTS / "main_loop_cost.md", header, "\n".join(md))
     print("\n".join(md))
 
 

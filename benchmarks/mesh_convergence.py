@@ -15,7 +15,8 @@ position; its component perpendicular to the body axis.
     python benchmarks/mesh_convergence.py --scenes soft --candidates 2x4x32 --t-scale 0.5
 
 Every finished run is appended to results/mesh_convergence_raw.json, and a rerun skips the runs
-already there (same scene, sizes, dt_max, t_end), so an interrupted study can be continued.
+already there (same scene, sizes, dt_max, t_end) if they were measured on the same model sources
+and machine, so an interrupted study can be continued; other runs are discarded.
 """
 from __future__ import annotations
 
@@ -34,8 +35,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 # (8 ms instead of 3 µs at 10,622 dofs); NGSolve itself runs on one thread (fem.py)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from common import RESULTS, machine_info, peak_rss_mb, run_worker, source_hash, write_csv  # noqa
+from common import (RESULTS, add_run_args, compatible, peak_rss_mb, read_json,  # noqa: E402
+                    require_committed, restamp, result_header, run_worker, seal, source_hash,
+                    write_csv, write_json, write_md)
 from pendulum_lab.flex_scenes import H, SCENES  # noqa: E402
+
+OUTPUTS = ("mesh_convergence.csv", "mesh_convergence.md", "mesh_convergence_raw.json")
 
 RAW = RESULTS / "mesh_convergence_raw.json"
 THETA_TOL = 3e-5   # [rad] max |θ − θ_fine| for a setting to pass
@@ -112,12 +117,18 @@ def _key(cfg):
             cfg["maxh"], cfg["dt_max"], cfg["t_end"])
 
 
-def load_raw() -> list:
-    return json.loads(RAW.read_text()) if RAW.exists() else []
+def load_raw() -> tuple[dict | None, list]:
+    """(header, runs) of the stored raw results; an unreadable or older file has none."""
+    stored = read_json(RAW) if RAW.exists() else None
+    if not isinstance(stored, dict):
+        return None, []
+    return stored.get("header"), stored.get("runs", [])
 
 
-def run_all(scenes, candidates, dt_max, t_scale):
-    raw = load_raw()
+def run_all(scenes, candidates, dt_max, t_scale, header):
+    stored, raw = load_raw()
+    if not compatible(stored, header):  # one table: one model-source hash, one machine
+        raw = []
     done = {_key(r) for r in raw}
     for scene in scenes:
         t_end = STUDY_SCENES[scene][3] * t_scale
@@ -136,7 +147,7 @@ def run_all(scenes, candidates, dt_max, t_scale):
                       f"{time.time() - t0:.0f} s {res.get('stats', res.get('error', ''))}",
                       flush=True)
                 raw.append(res)
-                RAW.write_text(json.dumps(raw))
+                write_json(RAW, header, {"runs": raw})
     return raw
 
 
@@ -167,8 +178,7 @@ def compare(raw: list) -> list[dict]:
                      "wall": r["wall"], "wall_fine": f["wall"],
                      "newton_it": r["stats"]["newton_iterations"],
                      "full_newton": r["stats"]["full_newton_steps"],
-                     "mass": r["mass"], "inertia": r["inertia"], "l_com": r["l_com"],
-                     "source": r["source"]})
+                     "mass": r["mass"], "inertia": r["inertia"], "l_com": r["l_com"]})
     rows.sort(key=lambda row: (row["scene"], row["dofs"]))
     return rows
 
@@ -212,13 +222,13 @@ NOTES = [
 ]
 
 
-def write_results(rows: list[dict], settings: dict):
-    head = {**machine_info(), **settings,
+def write_results(rows: list[dict], settings: dict, header: dict):
+    head = {**header, **settings,
             "criterion": f"max|θ−θ_fine| <= {THETA_TOL} rad and max|tip−tip_fine| <= "
                          f"{TIP_TOL:.0%} of max|tip_fine|, fine = every size halved"}
     write_csv(RESULTS / "mesh_convergence.csv", rows, head)
     lines = ["# Mesh convergence on the flexible scenes", ""]
-    lines += [f"- {k}: {v}" for k, v in head.items()] + [""] + [f"- {n}" for n in NOTES] + [""]
+    lines += [f"- {n}" for n in NOTES] + [""]
     lines += ["| scene | setting | t_end [s] | dofs (tutorial ratios) | dofs | dofs fine | h_rod [m] | h_hinge [m] | max Δθ [rad] | "
               "tip peak [m] | max Δtip [m] | Δtip/peak | same, 1st half | pass | wall [s] | wall fine [s] | "
               "Newton it. | full Newton |", "|" + "---|" * 18]
@@ -231,7 +241,7 @@ def write_results(rows: list[dict], settings: dict):
                      f"{r['dtip_rel_first_half']:.2%} | "
                      f"{'yes' if r['pass'] else 'NO'} | {r['wall']:.0f} | {r['wall_fine']:.0f} | "
                      f"{r['newton_it']} | {r['full_newton']} |")
-    (RESULTS / "mesh_convergence.md").write_text("\n".join(lines) + "\n")
+    write_md(RESULTS / "mesh_convergence.md", head, "\n".join(lines))
 
 
 def main():
@@ -242,15 +252,23 @@ def main():
                     help="ROD_ACROSSxHINGE_ACROSSxCORNER_ACROSS at maxh 0.03")
     ap.add_argument("--dt-max", type=float, default=0.005)
     ap.add_argument("--t-scale", type=float, default=1.0, help="fraction of each scene's t_end")
-    ap.add_argument("--report-only", action="store_true")
-    a = ap.parse_args()
+    ap.add_argument("--report-only", action="store_true",
+                    help="tabulate the stored raw results instead of running")
+    a = add_run_args(ap).parse_args()
     if a.worker:
         print(json.dumps(worker(json.loads(a.worker))))
         return
+    require_committed(a.allow_dirty)
     cands = [tuple(int(v) for v in c.split("x")) for c in a.candidates]
-    raw = load_raw() if a.report_only else run_all(a.scenes, cands, a.dt_max, a.t_scale)
+    if a.report_only:
+        stored, raw = load_raw()
+        header = restamp(stored)
+    else:
+        header = result_header("mesh_convergence")
+        raw = run_all(a.scenes, cands, a.dt_max, a.t_scale, header)
+        header = seal(header, [r["source"] for r in raw if "source" in r])
     write_results(compare(raw), {"scheme": "yoshida4", "H": H, "dt_max": "per row (0.005)",
-                                 "t_end": "per row"})
+                                 "t_end": "per row"}, header)
 
 
 if __name__ == "__main__":

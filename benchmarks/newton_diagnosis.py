@@ -24,19 +24,18 @@ Writes benchmarks/results/newton_diagnosis.md.
 from __future__ import annotations
 
 import argparse
-import platform
 import sys
 import time
 from pathlib import Path
 
-
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout's package
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import RESULTS, parse, result_header, seal, write_md  # noqa: E402
 from fmu_pendulum.corotation import rotate_by  # noqa: E402
 from fmu_pendulum.fem import FullPendulum, SolverOptions  # noqa: E402
 from fmu_pendulum.params import PendulumParams  # noqa: E402
 from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
 
-RESULTS = Path(__file__).resolve().parent / "results"
+OUTPUTS = ("newton_diagnosis.md",)
 DEFAULT_SCENES = ("steel_torque", "soft_torque", "slender_torque", "slender_2mm_torque")
 VARIANTS = ("default", "refresh", "newton", "dt/4")
 
@@ -117,8 +116,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--t-end", type=float, default=0.1)
     ap.add_argument("--scenes", nargs="+", default=list(DEFAULT_SCENES))
-    args = ap.parse_args(argv)
-    rows = []
+    args = parse(ap, argv)
+    info, rows = result_header("newton_diagnosis"), []
     for scene in args.scenes:
         for variant in VARIANTS:
             r = run(scene, variant, args.t_end)
@@ -127,13 +126,13 @@ def main(argv=None):
                   f"{r['rejections']:3d} rejections {r['wall_per_s']:7.2f} s/s "
                   f"elastic peak {r['elastic_peak']:.2e} m g l", flush=True)
     costs = {s: iteration_costs(s) for s in args.scenes}
+    header = seal(dict(info, settings=f"first {args.t_end} s of each scene, full model, H 0.01, "
+                                      "scheme auto, one thread"))
     lines = [
         "# Newton diagnosis: iterations per stage on the torque-driven scenes",
         "",
-        f"`python benchmarks/newton_diagnosis.py --t-end {args.t_end}`; "
-        f"{platform.node()} ({platform.machine()}, {platform.processor() or 'cpu'}), "
-        f"python {platform.python_version()}, one thread; first {args.t_end} s of each scene, "
-        "full model, H 0.01, scheme auto.",
+        f"`{header['command']}` on {header['cpu']} ({header['cores']} cores); first "
+        f"{args.t_end} s of each scene, full model, H 0.01, scheme auto, one thread.",
         "",
         "| scene | dofs | variant | it / stage | rejected steps | factorizations | wall s / s |"
         " elastic energy peak / m g l |",
@@ -147,8 +146,7 @@ def main(argv=None):
               "|---|---|---|---|"]
     for s, (q, n) in costs.items():
         lines.append(f"| {s} | {1e3 * q:.2f} | {1e3 * n:.1f} | {n / q:.0f} |")
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "newton_diagnosis.md").write_text("\n".join(lines) + "\n")
+    write_md(RESULTS / "newton_diagnosis.md", header, "\n".join(lines))
     print("\n".join(lines))
 
 

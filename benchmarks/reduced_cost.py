@@ -1,21 +1,24 @@
-"""Per-step cost of the reduced model at a 1 ms step, with baselines from the same run;
-writes benchmarks/results/reduced_cost.csv.  Run: python benchmarks/reduced_cost.py
+"""Per-step cost of the reduced model at a 1 ms step, with baselines from the same run.
+
+Writes benchmarks/results/reduced_cost.csv.  Run: python benchmarks/reduced_cost.py
 
 Wall per simulated second = 1000 × per-step time. Baselines: an empty Python method call (the
 floor of any step loop), the rigid ODE step (DOP853) and the full FEM step (yoshida4, 20 steps).
 Times are the minimum of 5 repeats (the machine is shared; the minimum is the least disturbed).
 """
+import argparse
 import sys
 import timeit
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info, write_csv  # noqa: E402
+from common import RESULTS, parse, result_header, seal, write_csv  # noqa: E402
 from fmu_pendulum import FullPendulum, PendulumParams, RigidPendulum  # noqa: E402
 from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
 
 DT = 1e-3
 OUT = RESULTS / "reduced_cost.csv"
+OUTPUTS = ("reduced_cost.csv",)
 
 
 class _Empty:
@@ -27,8 +30,9 @@ def per_step(fn, n):
     return min(timeit.repeat(fn, number=n, repeat=5)) / n
 
 
-def main():
-    rows = []
+def main(argv=None):
+    parse(argparse.ArgumentParser(description=__doc__.splitlines()[0]), argv)
+    info, rows = result_header("reduced_cost"), []
     for gravity, theta0 in ((False, 0.0), (True, 1.0)):
         p = PendulumParams(gravity=gravity)
         red = ReducedPendulum(p, theta0=theta0)
@@ -45,7 +49,8 @@ def main():
                          full_yoshida4_us=t_full * 1e6,
                          full_over_reduced=t_full / t_red, rigid_over_reduced=t_rig / t_red))
         print(rows[-1], flush=True)
-    write_csv(OUT, rows, dict(machine_info(), settings="default mesh maxh=0.03, min of 5 repeats"))
+    write_csv(OUT, rows, seal(dict(info, settings="default mesh maxh=0.03, min of 5 repeats")))
+
 
 if __name__ == "__main__":
     main()

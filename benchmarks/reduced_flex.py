@@ -15,6 +15,7 @@ Run: python benchmarks/reduced_flex.py  (→ benchmarks/results/reduced_flex.csv
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -24,7 +25,10 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, ROOT, machine_info, write_csv  # noqa: E402
+from common import (RESULTS, ROOT, parse, result_header, seal, source_hash,  # noqa: E402
+                    write_csv, write_md as write_md_file)
+
+OUTPUTS = ("reduced_flex.csv", "reduced_flex.md")
 
 SCENES = {"soft": dict(E=1e8), "very_soft": dict(E=1e7), "slender": dict(r_rod=0.004),
           "slender_2mm": dict(r_rod=0.002)}
@@ -106,25 +110,27 @@ def run_job(args):
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def main():
-    rows = []
+def main(argv=None):
+    parse(argparse.ArgumentParser(description=__doc__.splitlines()[0]), argv)
+    info, rows, hashes = result_header("reduced_flex"), [], []
     for scene in SCENES:
         b = run_job(["build", scene])
+        hashes.append(b.pop("source_hash"))
         rows.append(dict(kind="build", scene=scene, **b, uptime_load=os.getloadavg()[0]))
         print(rows[-1], flush=True)
         for variant in ("swing", "torque"):
             r = run_job(["run", scene, variant])
+            hashes.append(r.pop("source_hash"))
             rows.append(dict(kind="run", scene=scene, variant=variant, **r,
                              uptime_load=os.getloadavg()[0]))
             print(rows[-1], flush=True)
-    info = machine_info()
-    write_csv(RESULTS / "reduced_flex.csv", rows, info)
-    write_md(rows, info)
+    header = seal(info, hashes)
+    write_csv(RESULTS / "reduced_flex.csv", rows, header)
+    write_md(rows, header)
 
 
-def write_md(rows, info):
+def write_md(rows, header):
     lines = ["# Reduced model on the flexible scenes (benchmarks/reduced_flex.py)", "",
-             ", ".join(f"{k}: {v}" for k, v in info.items()), "",
              "| scene | variant | dofs | f1 [Hz] | horizon [s] | max θ err [rad] | tip err [% of peak] "
              "| tip peak [m] | spin fraction | static defl./length | failure | full model's failure |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -141,13 +147,14 @@ def write_md(rows, info):
         if r["kind"] == "build":
             lines.append(f"| {r['scene']} | {r['ndof']} | {r['build_s']:.2f} | "
                          f"{r['import_s']:.2f} | {r['uptime_load']:.2f} |")
-    (RESULTS / "reduced_flex.md").write_text("\n".join(lines) + "\n")
+    write_md_file(RESULTS / "reduced_flex.md", header, "\n".join(lines))
 
 
 if __name__ == "__main__":
     if len(sys.argv) > 2 and sys.argv[1] == "--job":
         a = json.loads(sys.argv[2])
         out = job_build(a[1]) if a[0] == "build" else job_run(a[1], a[2])
+        out["source_hash"] = source_hash()
         print(json.dumps(out))
         os._exit(0)
     main()

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info, write_csv  # noqa: E402
+from common import RESULTS, parse, result_header, seal, write_csv, write_md  # noqa: E402
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
 from fmu_pendulum.errors import StepFailure  # noqa: E402
@@ -39,6 +39,7 @@ from pendulum_lab.flex_scenes import BODIES, H  # noqa: E402
 REF_DT = 0.000625
 REF_SCHEME = "suzuki4"  # yoshida4 at 0.0025 s is 6e-3 rad off on the soft body at 0.45 Ω₁
 KINDS = ("reduced", "reduced_unguarded", "full", "full_fine_dt")
+OUTPUTS = ("reduced_spin.csv", "reduced_spin.md", "reduced_spin_time.md")
 
 
 def build(kind: str, p: PendulumParams, w0: float):
@@ -70,10 +71,10 @@ def trajectory(m, t_end: float, dt_max: float, omega1: float):
     return np.array(th), np.array(tip), spin, failure, time.perf_counter() - t0
 
 
-def time_error(bodies, fractions, t_end: float):
+def time_error(bodies, fractions, t_end: float, info: dict):
     steps, fine = (0.04, 0.005, 0.0025), 0.0003125
     lines = ["# The reduced model's time error on a launched spin (benchmarks/reduced_spin.py "
-             "--time-error)", "", ", ".join(f"{k}: {v}" for k, v in machine_info().items()), "",
+             "--time-error)", "",
              f"max |θ(dt_max) − θ(dt_max {fine})| [rad] over {t_end} s, guard off, H = {H}.", "",
              "| body | f = ω0/Ω₁ | " + " | ".join(f"dt_max {d}" for d in steps) + " |",
              "|---|---|" + "---|" * len(steps)]
@@ -89,7 +90,7 @@ def time_error(bodies, fractions, t_end: float):
             lines.append(f"| {body} | {f:.2f} | " + " | ".join(
                 f"{np.abs(runs[d] - runs[fine]).max():.1e}" for d in steps) + " |")
             print(lines[-1], flush=True)
-    (RESULTS / "reduced_spin_time.md").write_text("\n".join(lines) + "\n")
+    write_md(RESULTS / "reduced_spin_time.md", seal(info), "\n".join(lines))
 
 
 def main(argv=None):
@@ -98,9 +99,10 @@ def main(argv=None):
     ap.add_argument("--fractions", nargs="+", type=float, default=[0.1, 0.2, 0.3, 0.4, 0.45])
     ap.add_argument("--t-end", type=float, default=1.0)
     ap.add_argument("--time-error", action="store_true")
-    args = ap.parse_args(argv)
+    args = parse(ap, argv)
+    info = result_header("reduced_spin")
     if args.time_error:
-        return time_error(args.bodies, args.fractions, args.t_end)
+        return time_error(args.bodies, args.fractions, args.t_end, info)
     rows = []
     for body in args.bodies:
         p = PendulumParams(**BODIES[body][0])
@@ -126,11 +128,10 @@ def main(argv=None):
                 rows.append(row)
                 print(f"{body} f={f:.2f} {kind:18s} θ err {row['theta_err']:.2e} tip "
                       f"{row['tip_err_pct']:.1f} % spin {spin:.3f} {failure}", flush=True)
-    info = machine_info()
-    write_csv(RESULTS / "reduced_spin.csv", rows, {**info, "settings": f"H {H}, t_end {args.t_end}, "
-                                                   f"reference maxh/2 {REF_SCHEME} dt_max {REF_DT}"})
+    header = seal({**info, "settings": f"H {H}, t_end {args.t_end}, "
+                                       f"reference maxh/2 {REF_SCHEME} dt_max {REF_DT}"})
+    write_csv(RESULTS / "reduced_spin.csv", rows, header)
     lines = ["# Reduced model on a spinning flexible body (benchmarks/reduced_spin.py)", "",
-             ", ".join(f"{k}: {v}" for k, v in info.items()), "",
              f"Launched from hanging with ω0 = f Ω₁, gravity, no torque, H = {H}, {args.t_end} s; "
              f"reference: full model on the twice-finer mesh, {REF_SCHEME}, dt_max {REF_DT}; "
              "full_fine_dt: the default mesh at the reference's steps.", "",
@@ -141,7 +142,7 @@ def main(argv=None):
         lines.append(f"| {r['body']} | {r['fraction']:.2f} | {r['omega1']:.1f} | {r['model']} |"
                      f" {r['theta_err']:.2e} | {r['tip_err_pct']:.1f} | {r['tip_peak']:.2e} |"
                      f" {r['spin_reached']:.3f} | {r['wall_per_s']:.3f} | {r['failure'] or 'none'} |")
-    (RESULTS / "reduced_spin.md").write_text("\n".join(lines) + "\n")
+    write_md(RESULTS / "reduced_spin.md", header, "\n".join(lines))
     print("\n".join(lines))
 
 

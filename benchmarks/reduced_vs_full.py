@@ -1,5 +1,6 @@
-"""Reduced model against the converged full FEM on the default mesh; writes
-benchmarks/results/reduced_vs_full.csv.
+"""Reduced model against the converged full FEM on the default mesh.
+
+Writes benchmarks/results/reduced_vs_full.csv.
 
 Per scene: the full model (suzuki4) at dt 0.005 and 0.0025 (their difference is its own time
 error), the reduced model at dt 0.005 and 0.001, the rigid ODE on the 0.005 grid; the torque is
@@ -7,6 +8,7 @@ held on the 0.005 grid for every run so that all see the same input. Then the
 first natural frequency (modes vs resolved full free vibration after a torque step) and the
 mean hinge-to-head twist under the held torque.  Run: python benchmarks/reduced_vs_full.py
 """
+import argparse
 import dataclasses
 import math
 import os
@@ -16,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info, write_csv  # noqa: E402
+from common import RESULTS, parse, result_header, seal, write_csv  # noqa: E402
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
 from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
 from pendulum_lab.scenes import SCENES, rigid_reference, run_scene  # noqa: E402
@@ -25,10 +27,12 @@ from pendulum_lab.twist import body_frame, frequency, head_rotation_vector  # no
 MAXH = float(os.environ.get("MAXH", 0.03))
 H = 0.005  # torque hold interval [s]
 OUT = RESULTS / "reduced_vs_full.csv"
+OUTPUTS = ("reduced_vs_full.csv",)
 
 
-def main():
-    rows = []
+def main(argv=None):
+    parse(argparse.ArgumentParser(description=__doc__.splitlines()[0]), argv)
+    info, rows = result_header("reduced_vs_full"), []
     for name, sc0 in SCENES.items():
         sc = dataclasses.replace(sc0, torque=lambda t, f=sc0.torque: f(H * math.floor(t / H + 1e-9)))
         p = PendulumParams(maxh=MAXH, gravity=sc.gravity, follower=sc.follower)
@@ -70,8 +74,9 @@ def main():
                  twist_mean_reduced=b.mean(),
                  twist_static_reduced=h @ (red.modes.Phi @ q_static))
     print(extra)
-    write_csv(OUT, rows, dict(machine_info(), settings="full = FullPendulum suzuki4, reduced n_modes=4",
-                              **{k: f"{v:.6g}" for k, v in extra.items()}))
+    write_csv(OUT, rows, seal(dict(info, settings="full = FullPendulum suzuki4, reduced n_modes=4",
+                                   **{k: f"{v:.6g}" for k, v in extra.items()})))
+
 
 if __name__ == "__main__":
     main()

@@ -24,13 +24,14 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, machine_info  # noqa: E402
+from common import RESULTS, parse, result_header, seal, write_md  # noqa: E402
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
 from fmu_pendulum.errors import StepFailure  # noqa: E402
 from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
 
 RUNS = (("yoshida4", 0.0025), ("suzuki4", 0.000625))
+OUTPUTS = ("reference_check.md",)
 
 
 def theta_trajectory(scene: str, scheme: str, dt_max: float, t_end: float) -> np.ndarray:
@@ -48,10 +49,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", help="comma-separated scenes (default: all)")
     ap.add_argument("--t-end", type=float, help="horizon [s] (default: the scene's)")
-    args = ap.parse_args(argv)
+    args = parse(ap, argv)
+    info = result_header("reference_check")
     names = args.only.split(",") if args.only else list(SCENES)
     lines = ["# Time convergence of flex_cost's references (benchmarks/reference_check.py)", "",
-             ", ".join(f"{k}: {v}" for k, v in machine_info().items()), "",
              "Default mesh of each body, H = 0.01; max |θ(yoshida4, dt_max 0.0025) − "
              "θ(suzuki4, dt_max 0.000625)| over the scene.", "",
              "| scene | horizon [s] | max θ difference [rad] | wall [s] | verdict |",
@@ -70,7 +71,7 @@ def main(argv=None):
         verdict = "converged (< 1e-5)" if d < 1e-5 else "**not converged to 1e-5**"
         lines.append(f"| {scene} | {t_end} | {d:.2e} | {time.perf_counter() - t0:.0f} | {verdict} |")
         print(lines[-1], flush=True)
-    (RESULTS / "reference_check.md").write_text("\n".join(lines) + "\n")
+    write_md(RESULTS / "reference_check.md", seal(info), "\n".join(lines))
 
 
 if __name__ == "__main__":

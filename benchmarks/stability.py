@@ -23,20 +23,20 @@ Each case passes when every stated bound holds. Results: benchmarks/results/stab
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worker,  # noqa: E402
-                    source_hash, write_csv)
+from common import (RESULTS, parse_or_work, peak_rss_mb, read_json, restamp,  # noqa: E402
+                    result_header, run_worker, seal, source_hash, write_csv, write_json, write_md)
 from pendulum_lab.stress_suite import (DT_MAX, ENERGY_TOL, MOMENTUM_TOL, SCHEME, cases,  # noqa: E402
                                        run_case, verdict)
 from fmu_pendulum import fidelity  # noqa: E402
 
 FMU_DEFAULTS = f"{fidelity.DEFAULT_SCHEME}, dt_max {fidelity.DEFAULT_DT_MAX}"
+OUTPUTS = ("stability*.csv", "stability*.md", "stability*_raw.json")
 
 
 def worker(c: dict) -> dict:
@@ -61,15 +61,15 @@ def main(argv=None):
     suffix = ("_quick" if a.quick else "") + ("_subset" if a.only else "")
     raw_path = RESULTS / f"stability{suffix}_raw.json"
     if a.rejudge:  # re-apply the bounds to stored results without re-running
-        raw = json.loads(raw_path.read_text())
-        info, rows, total = raw["machine"], [], raw["total_wall_s"]
+        raw = read_json(raw_path)
+        info, rows, total = restamp(raw.get("header") or raw.get("machine")), [], raw["total_wall_s"]
         notes = {c["case"]: c["note"] for c in cases(a.quick, reduced=True)}
         for c, r in raw["pairs"]:
             c = dict(c, note=notes.get(c["case"], c.get("note", "")))
             ok, why = verdict(c, r) if "energy_drift_rel" in r else (False, "worker crashed")
             rows.append(dict(c, **r, passed=ok, why=why))
         return report(rows, info, total, suffix, a)
-    info = machine_info()
+    info = result_header("stability")
     t_start = time.perf_counter()
     rows, pairs = [], []
     for i, c in enumerate(cs):
@@ -90,24 +90,20 @@ def main(argv=None):
               f"θerr {r['max_theta_err_rigid']:.2e} rej {r['rejections']} wall {r['wall']:.1f} s",
               flush=True)
     total = round(time.perf_counter() - t_start, 1)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    raw_path.write_text(json.dumps({"machine": info, "pairs": pairs, "total_wall_s": total}))
+    info = seal(info, [r["source_hash"] for _, r in pairs if "source_hash" in r])
+    write_json(raw_path, info, {"pairs": pairs, "total_wall_s": total})
     return report(rows, info, total, suffix, a)
 
 
 def report(rows, info, total, suffix, a):
     header = dict(info)
     header.update({
-        "benchmark": "stability stress suite, python benchmarks/stability.py" + (" --quick" if a.quick else ""),
         "fem_settings": f"scheme {SCHEME}, dt_max {DT_MAX} unless the case says otherwise",
         "fmu_fidelity_defaults_at_run_time": FMU_DEFAULTS,
         "energy_bound": f"max |E - E0 - W| / E_scale <= {ENERGY_TOL:g}",
         "momentum_bound": f"max |L - L0| / |L0| <= {MOMENTUM_TOL:g} (free spins)",
         "theta_rigid": "exact rigid ODE with the same zero-order-held torque and the same mesh's m, I, l",
         "total_wall_s": total,
-        "model_source_hashes": ",".join(sorted({str(r.get("source_hash", "?")) for r in rows}))
-                               + " (sha1 of fmu_pendulum/*.py per worker; one value = no mixed versions; "
-                               "? = recorded before the hash was added)",
     })
     cols = ["case", "model", "passed", "why", "maxh", "order", "H", "dt_max", "t_end", "completed", "t_sim",
             "wall", "cpu", "wall_per_sim_s", "energy_scale_J", "energy_drift_rel", "L_drift_rel",
@@ -124,8 +120,7 @@ def report(rows, info, total, suffix, a):
                   f"{'' if ld is None else format(ld, '.1e')} | {r.get('newton_failures', '')} | "
                   f"{r.get('rejections', '')} | {r.get('max_theta_err_rigid', float('nan')):.1e} | "
                   f"{r.get('wall', float('nan')):.0f} | {'pass' if r['passed'] else 'FAIL: ' + r['why']} |")
-    (RESULTS / f"stability{suffix}.md").write_text(
-        "\n".join(f"<!-- {k}: {v} -->" for k, v in header.items()) + "\n\n" + "\n".join(md) + "\n")
+    write_md(RESULTS / f"stability{suffix}.md", header, "\n".join(md))
     print("\n".join(md))
     print(f"total {header['total_wall_s']} s")
 

@@ -28,7 +28,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse
-import datetime as _dt
 import sys
 import tempfile
 import time
@@ -37,7 +36,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
-from common import RESULTS, cpu_model, git_commit, write_csv  # noqa: E402
+from common import RESULTS, machine, parse, result_header, seal, write_csv, write_md  # noqa: E402
+
+OUTPUTS = ("sweep_speedup.csv", "sweep_speedup.md")
 
 IGNORED = ("worker", "wall_time", "cpu_time", "instantiations")
 ARGS = ["--controller", "pid,lqr", "--sweep", "gain_scale=0.75,1,1.25,1.5",
@@ -126,12 +127,13 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3,
                     help="serial/distributed pairs, alternating; the best of each is reported")
     ap.add_argument("--out", type=Path, default=RESULTS / "sweep_speedup.csv")
-    args = ap.parse_args(argv)
+    args = parse(ap, argv)
+    start = result_header("sweep_speedup", info={})  # the machine and versions at the end
 
     from controllers.experiment import DEFAULT_FMU, ensure_fmu
     from controllers.sweep import build_parser, spec_from_args
 
-    fmu = ensure_fmu(DEFAULT_FMU)
+    fmu = ensure_fmu(DEFAULT_FMU, rebuild=True)  # the FMU of this tree, not an older build
     spec = spec_from_args(build_parser().parse_args(ARGS), fmu)
     assert len(spec.runs()) == 16
     load_before, sessions_before = os.getloadavg(), autogroup()
@@ -144,11 +146,11 @@ def main(argv=None) -> int:
                     for p in pairs for m in ("serial", "dist"))
     best_s = min(p["serial"].wall_time for p in pairs)
     best_d = min(p["dist"].wall_time for p in pairs)
-    header = {"date": _dt.datetime.now().isoformat(timespec="seconds"), "cpu": cpu_model(),
-              "cores": os.cpu_count(), "load_avg_before": " ".join(f"{x:.2f}" for x in load_before),
+    header = {**start, **machine(),
+              "load_avg_before": " ".join(f"{x:.2f}" for x in load_before),
               "load_avg_after": " ".join(f"{x:.2f}" for x in load_after),
               "autogroup_before": sessions_before, "autogroup_after": autogroup(),
-              **versions(), "git_commit": git_commit(), "sweep": " ".join(ARGS),
+              **versions(), "sweep": " ".join(ARGS),
               "speedup_best": f"{best_s / best_d:.3f}", "rows_identical": not diffs,
               "note": ("HIGH LOAD: load average above 2 on 2 cores, other processes shared the "
                        "cores; re-run on a quiet machine"
@@ -163,6 +165,7 @@ def main(argv=None) -> int:
              "serial_sum_run_cpu_s": p["serial_cpu_sum"], "dask_sum_run_cpu_s": p["dist_cpu_sum"],
              "identical_rows": not diffs} for i, p in enumerate(pairs)]
     header["speedup_bound_from_cpu"] = f"{workers_bound(rows, args.workers):.3f}"
+    header = seal(header)
     write_csv(args.out, rows, header)
     write_markdown(args.out.with_suffix(".md"), rows, header, diffs, best_s, best_d)
     print(f"best serial {best_s:.2f} s, best {args.workers} workers {best_d:.2f} s: speed-up "
@@ -213,7 +216,7 @@ def write_markdown(path: Path, rows, header, diffs, best_s, best_d):
               "one. The wall-time speed-up then measures the other sessions, not the sweep.",
               "", "Machine and versions:", ""]
     lines += [f"- {k}: {v}" for k, v in header.items()]
-    path.write_text("\n".join(lines) + "\n")
+    write_md(path, header, "\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -25,8 +25,6 @@ Outputs: benchmarks/results/work_precision{,_quick}.csv/.png/.md.
 from __future__ import annotations
 
 import argparse
-import gzip
-import json
 import math
 import sys
 import time
@@ -35,12 +33,15 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worker,  # noqa: E402
-                    source_hash, write_csv)
+from common import (RESULTS, parse_or_work, peak_rss_mb, read_json, restamp,  # noqa: E402
+                    result_header, run_worker, save_png, seal, source_hash, write_csv,
+                    write_json, write_md)
 from fmu_pendulum import fidelity  # noqa: E402
 from fmu_pendulum.params import PendulumParams  # noqa: E402
 
 SCENE_NAMES = ("torque", "swing", "sine_gravity", "pid")
+OUTPUTS = ("work_precision*.csv", "work_precision*.md", "work_precision*.png",
+           "work_precision*_raw.json.gz")
 PID_H = 0.01        # communication step of the closed-loop scene [s], as the experiment's default
 PID_T_END = 2.0     # [s]
 PID_SETPOINT = math.pi / 2  # [rad], as the experiment's default
@@ -302,7 +303,7 @@ def analyse(results, ref_cfg):
     return rows, default
 
 
-def plot(rows, path, default, title, base_mesh=(0.03, 2)):
+def plot(rows, path, default, title, header, base_mesh=(0.03, 2)):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -347,7 +348,7 @@ def plot(rows, path, default, title, base_mesh=(0.03, 2)):
     axes[0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_png(fig, path, header, dpi=120)
 
 
 def markdown(rows, default):
@@ -400,11 +401,11 @@ def main(argv=None):
     raw_path = RESULTS / f"work_precision{suffix}_raw.json.gz"
     t_start = time.perf_counter()
     if a.replot:  # re-analyse the stored raw results (trajectories) without re-running
-        with gzip.open(raw_path, "rt") as f:
-            raw = json.load(f)
-        info, results, total = raw["machine"], raw["results"], raw["total_wall_s"]
+        raw = read_json(raw_path)
+        info = restamp(raw.get("header") or raw.get("machine"))
+        results, total = raw["results"], raw["total_wall_s"]
     else:
-        info = machine_info()
+        info = result_header("work_precision")
         results = []
         for i, cfg in enumerate(cfgs):
             t0 = time.perf_counter()
@@ -415,14 +416,12 @@ def main(argv=None):
                 continue
             print(f"[{i + 1}/{len(cfgs)}] {label(cfg)}: {time.perf_counter() - t0:.1f} s", flush=True)
         total = round(time.perf_counter() - t_start, 1)
-        RESULTS.mkdir(parents=True, exist_ok=True)
-        with gzip.open(raw_path, "wt") as f:
-            json.dump({"machine": info, "results": results, "total_wall_s": total}, f)
+        info = seal(info, [r["source_hash"] for r in results])
+        write_json(raw_path, info, {"results": results, "total_wall_s": total})
     rows, default = analyse(results, ref_cfg)
     chk = next(x for x in rows if x["label"] == label(chk_cfg))
     header = dict(info)
     header.update({
-        "benchmark": "work-precision, python benchmarks/work_precision.py" + (" --quick" if a.quick else ""),
         "scenes": "torque 0.2 N m no gravity 1 s; swing theta0=1 gravity 1 s; sine_gravity 0.3 sin(2 pi t) 2 s; "
                   f"pid closed loop H={PID_H} s setpoint {PID_SETPOINT} rad {PID_T_END} s",
         "pid_controller": CONTROLLER_DESCRIPTION,
@@ -438,9 +437,6 @@ def main(argv=None):
         "fmu_defaults": f"fidelity {fidelity.DEFAULT_FIDELITY}, scheme {fidelity.DEFAULT_SCHEME}, "
                         f"dt_max {fidelity.DEFAULT_DT_MAX}, maxh {PendulumParams().maxh}",
         "total_wall_s": total,
-        "model_source_hashes": ",".join(sorted({r.get("source_hash", "?") for r in results}))
-                               + " (sha1 of fmu_pendulum/*.py per worker; one value = no mixed versions; "
-                               "? = recorded before the hash was added)",
     })
     cols = ["label", "model", "dt", "maxh", "order", "postproc", "ndof", "is_reference", "is_default", "fmu_default",
             "all_scenes", "max_theta_err_ref", "max_omega_err_ref", "max_theta_err_rigid",
@@ -449,15 +445,13 @@ def main(argv=None):
     for n in SCENE_NAMES:
         cols += [f"{n}_theta_err_ref", f"{n}_omega_err_ref", f"{n}_theta_err_rigid",
                  f"{n}_omega_err_rigid", f"{n}_wall_per_sim_s"]
-    RESULTS.mkdir(parents=True, exist_ok=True)
     write_csv(RESULTS / f"work_precision{suffix}.csv", rows, header, cols)
     plot(rows, RESULTS / f"work_precision{suffix}.png", default, base_mesh=(ref_cfg["maxh"], ref_cfg["order"]), title=
          f"work-precision ({'quick, maxh 0.06' if a.quick else 'default mesh maxh 0.03 unless noted'}); "
-         f"{info['cpu']}, {info['git_commit']}")
+         f"{info['cpu']}, model sources {info['model_source_hash']}", header=header)
     md = markdown(rows, default) + "\n\nPer scene (θ error vs reference [rad] / wall s per simulated s):\n\n" \
         + markdown_per_scene(rows)
-    (RESULTS / f"work_precision{suffix}.md").write_text(
-        "\n".join(f"<!-- {k}: {v} -->" for k, v in header.items()) + "\n\n" + md + "\n")
+    write_md(RESULTS / f"work_precision{suffix}.md", header, md)
     print(md)
     print(f"reference check: {header['reference_convergence']}")
     print(f"default: {header['default']}; total {header['total_wall_s']} s")
