@@ -58,7 +58,8 @@ RESULTS = results_dir()
 WATCHED = ("fmu_pendulum", "pendulum_lab", "controllers", "benchmarks", "build_fmu.py")
 UNWATCHED = ("benchmarks/results",)
 # per-row values that belong in the header: a table has one machine and one model-source hash
-PROVENANCE_KEYS = frozenset({"model_source_hash", "source_hash", "cpu", "cores", "git_commit"})
+# ("cpu" is not among them: several tables have a column of CPU seconds by that name)
+PROVENANCE_KEYS = frozenset({"model_source_hash", "source_hash", "cores", "git_commit"})
 # the benchmarks (and their worker subprocesses, which import this module first) measure this
 # checkout's fmu_pendulum, not whatever the editable install points at: a fresh clone's
 # `.ci/run` repoints that install to the clone
@@ -191,11 +192,11 @@ def restamp(stored: dict | None) -> dict:
     """The header of stored measurements re-analysed now (a --replot, --rejudge): their own stamp
     (`unrecorded` for files from before the stamp), `+dirty` if the analysis runs on uncommitted
     code."""
-    h = dict(stored or {})
-    stamp = str(h.get("model_source_hash") or "unrecorded")
+    stored = dict(stored or {})
+    stamp = str(stored.pop("model_source_hash", "") or "unrecorded")
     if dirty_paths() and not stamp.endswith("+dirty") and not stamp.startswith("mixed:"):
         stamp += "+dirty"
-    h["model_source_hash"] = stamp
+    h = {"model_source_hash": stamp, **stored}
     h.setdefault("cpu", "unrecorded")
     h.setdefault("cores", "unrecorded")
     return h

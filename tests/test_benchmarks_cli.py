@@ -132,7 +132,7 @@ def test_one_header_per_table(tmp_path):
     with pytest.raises(ValueError, match="one header"):
         common.write_csv(tmp_path / "x.csv", [{"a": 1, "source_hash": "abc"}], h)
     with pytest.raises(ValueError, match="one header"):
-        common.write_csv(tmp_path / "x.csv", [{"a": 1, "cpu": "other"}], h)
+        common.write_csv(tmp_path / "x.csv", [{"a": 1, "cores": 4}], h)
     with pytest.raises(ValueError, match="model_source_hash"):
         common.write_md(tmp_path / "x.md", {"cpu": "x", "cores": 2}, "text")
     # a worker on other sources makes the whole table stale
