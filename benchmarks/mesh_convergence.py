@@ -3,7 +3,7 @@
 For each scene of pendulum_lab/flex_scenes.py (released and torque-driven, the steel default among them) and each candidate size
 setting (elements across the rod width, segments on the hinge edge and the junction arc, rod
 width / element size at the rod-head corners, all at maxh 0.03; see fmu_pendulum/sizing.py) the full
-model (FEMPendulum, yoshida4, advance(Mz, H = 0.01, dt_max) with a small fixed dt_max so that
+model (FullPendulum, yoshida4, advance(Mz, H = 0.01, dt_max) with a small fixed dt_max so that
 the time error is negligible) runs in a fresh subprocess, and θ(t) and the tip deflection are
 compared against the same setting on a twice-finer mesh (every size halved, i.e. maxh 0.015).
 
@@ -79,7 +79,7 @@ def tip_deflection(model, op) -> float:
 
 
 def worker(cfg: dict) -> dict:
-    from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions
+    from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
     from fmu_pendulum.geometry import make_mesh
     from fmu_pendulum.sizing import local_sizes
     over, theta0, torque, _ = STUDY_SCENES[cfg["scene"]]
@@ -92,7 +92,7 @@ def worker(cfg: dict) -> dict:
         hs = cfg["head_scale"]
         sizes = dataclasses.replace(sizes, head=sizes.head * hs, circles=sizes.circles * hs)
     t0 = time.perf_counter()
-    model = FEMPendulum(p, theta0=theta0, options=SolverOptions(scheme="yoshida4"),
+    model = FullPendulum(p, theta0=theta0, options=SolverOptions(scheme="yoshida4"),
                         mesh=make_mesh(p, sizes))
     t_init = time.perf_counter() - t0
     op = tip_operator(model)
@@ -105,7 +105,7 @@ def worker(cfg: dict) -> dict:
         th.append(model.theta)
         tip.append(tip_deflection(model, op))
     wall = time.perf_counter() - t0
-    return {**cfg, "dofs": model.X.ndof, "elements": model.mesh.ne, "t_init": t_init,
+    return {**cfg, "dofs": model.ndof, "elements": model.mesh.ne, "t_init": t_init,
             "wall": wall, "peak_rss_mb": peak_rss_mb(), "source": source_hash(),
             "sizes": [sizes.rod, sizes.hinge, sizes.head, sizes.circles, sizes.corner],
             "stats": model.stats, "mass": model.rigid.mass, "inertia": model.rigid.inertia,
