@@ -389,6 +389,8 @@ def staleness(path: Path, tree_hash: str) -> str | None:
 
 def staleness_of_header(h: dict, tree_hash: str) -> str | None:
     stamp = str(h.get("model_source_hash", "")).strip()
+    if stamp == "unrecorded":
+        return "no model_source_hash (a re-analysis of unstamped measurements)"
     if not stamp:
         if h.get("model_source_hashes"):  # the earlier per-worker hash of fmu_pendulum/*.py only
             return "no model_source_hash (only the earlier model_source_hashes)"

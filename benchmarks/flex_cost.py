@@ -70,7 +70,10 @@ def load_references(header: dict) -> dict:
     stored = read_json(REF_CACHE)
     if not isinstance(stored, dict) or not compatible(stored.get("header"), header):
         return {}
-    return stored.get("references", {})
+    return {scene: ref for scene, ref in stored.get("references", {}).items()
+            if ref.get("source_hash") == header["model_source_hash"]}
+
+
 THETA_TOL = 1e-4  # auto's default theta_tol [rad]
 # the other fidelities at their defaults (fidelity.make_model), for the brute-force choice of the
 # cheapest one that meets THETA_TOL against the reference; "default" is the full model

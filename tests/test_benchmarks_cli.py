@@ -78,7 +78,7 @@ def test_stale_lists_every_old_unstamped_dirty_or_mixed_file(tmp_path):
     assert proc.returncode == 1, proc.stderr
     listed = {line.split(": ", 1)[0] for line in proc.stdout.splitlines()}
     assert listed == {str((tmp_path / f).resolve()) for f in stale}
-    assert "fresh" not in proc.stdout
+    assert not listed & {str((tmp_path / f).resolve()) for f in fresh}
     assert "uncommitted" in proc.stdout and "different model sources" in proc.stdout
 
 
