@@ -3,7 +3,7 @@
     python benchmarks/excited_rule.py                      # the flexible scenes, ~10 min
     python benchmarks/excited_rule.py --only soft_torque
 
-Per scene of pendulum_lab.flex_scenes whose body passes the rule's gate (the steel default does
+Per flexible scene of pendulum_lab.scenes whose body passes the rule's gate (the steel default does
 not), in fresh subprocesses: the full model at the FMU defaults with the rule (as shipped) and
 with `SolverOptions(excited_dt=None)`; the coupling Q the rule computed at every communication
 step (median, 90th percentile, maximum), the steps it refined, θ against the converged reference
@@ -26,17 +26,18 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, machine_info, parse_or_work, run_worker, source_hash, write_csv  # noqa: E402
 from flex_cost import REF_CACHE, reference_settings  # noqa: E402
-from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
+from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
 
 def worker(c: dict) -> dict:
     from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
-    over, theta0, torque, t_end = SCENES[c["scene"]]
+    sc = FLEXIBLE[c["scene"]]
+    t_end = sc.t_end
     opt = SolverOptions() if c["rule"] else SolverOptions(excited_dt=None)
-    m = FullPendulum(PendulumParams(**over), theta0, options=opt)
+    m = FullPendulum(PendulumParams(**sc.params), sc.theta0, options=opt)
     if not m.vibration.active:
         return {"gated": True}
-    law = hold_law(m.rigid) if torque == "hold" else (lambda th, om, t: torque(t))
+    law = sc.law(m.rigid)
     qs, coupling = [], m.vibration.coupling
 
     def record(*a):
@@ -64,7 +65,7 @@ def main(argv=None):
     info, t0 = machine_info(), time.perf_counter()
     refs = json.loads(REF_CACHE.read_text())
     rows = []
-    for scene in SCENES:
+    for scene in FLEXIBLE:
         if a.only and scene not in a.only.split(","):
             continue
         row = {"scene": scene}

@@ -7,7 +7,7 @@
     python benchmarks/flex_cost.py --reuse-references   # the references of flex_references.json
     python benchmarks/flex_cost.py --references-only    # compute the references and stop
 
-Scenes (pendulum_lab.flex_scenes): the steel default and the flexible bodies of issue 10, each
+Scenes (pendulum_lab.scenes, group flexible): the steel default and the flexible bodies of issue 10, each
 released from θ0 = π/2 under gravity, a torque-driven variant (±2 N m square wave at 1 Hz from
 rest) and a closed-loop hold at π/2 (gravity feed-forward + PD, `hold_law`); all at H = 0.01 s.
 Per scene, in fresh subprocesses of one invocation:
@@ -38,7 +38,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import (RESULTS, machine_info, parse_or_work, peak_rss_mb, run_worker,  # noqa: E402
                     source_hash, write_csv)
-from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
+from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
 REF_DT = 0.0025
 # scenes whose yoshida4 0.0025 s run is more than 1e-5 rad off suzuki4 at 0.000625 s on the same
@@ -76,11 +76,11 @@ def _build(kind: str, p, theta0: float, scene: str = ""):
         scheme=reference_settings(scene)[0] if kind == "reference" else "auto"))
 
 
-def _run(m, kind: str, torque, t_end: float, scene: str = ""):
+def _run(m, kind: str, sc, scene: str = ""):
     """θ and tip deflection at every communication point, wall and CPU time of the loop [s]."""
     dt_max = reference_settings(scene)[1] if kind == "reference" else 0.04
-    law = hold_law(m.rigid) if torque == "hold" else (lambda th, om, t: torque(t))
-    n = int(round(t_end / H))
+    law = sc.law(m.rigid)
+    n = int(round(sc.t_end / H))
     th, tip = [m.theta], [0.0 if kind == "tutorial" else m.tip_deflection()]
     wall, cpu = time.perf_counter(), time.process_time()
     for k in range(n):
@@ -98,20 +98,21 @@ def _run(m, kind: str, torque, t_end: float, scene: str = ""):
 def worker(c: dict) -> dict:
     """One run of scene c["scene"] with c["kind"] in ("default", "reference", "tutorial")."""
     from fmu_pendulum import PendulumParams
-    over, theta0, torque, t_end = SCENES[c["scene"]]
-    p = PendulumParams(**over)
+    sc = FLEXIBLE[c["scene"]]
+    theta0, t_end = sc.theta0, sc.t_end
+    p = PendulumParams(**sc.params)
     if c["kind"] == "reference":  # the twice-finer mesh is beyond the FMU's default size cap
         p = p.with_(maxh=p.maxh / 2, max_dofs=200_000)
     t0 = time.perf_counter()
     m = _build(c["kind"], p, theta0, c["scene"])
     setup = time.perf_counter() - t0
-    th, tip, wall, cpu = _run(m, c["kind"], torque, t_end, c["scene"])
+    th, tip, wall, cpu = _run(m, c["kind"], sc, c["scene"])
     if c["kind"] in FIDELITIES:  # runs of 10-20 ms: the best of repeated runs from the start
         total = wall
         for _ in range(REPEATS - 1):
             if total > 2.0:
                 break
-            again = _run(_build(c["kind"], p, theta0), c["kind"], torque, t_end)
+            again = _run(_build(c["kind"], p, theta0), c["kind"], sc)
             if again[0] != th:
                 raise RuntimeError(f"{c['scene']} {c['kind']}: a repeated run differs")
             total += again[2]
@@ -132,7 +133,7 @@ def worker(c: dict) -> dict:
 
 def configurations(quick: bool, only: str | None, references: str | None = None,
                    references_only: bool = False):
-    names = list(SCENES)
+    names = list(FLEXIBLE)
     if quick:
         names = ["steel", "soft", "slender_2mm"]
     if only:
@@ -145,7 +146,7 @@ def configurations(quick: bool, only: str | None, references: str | None = None,
         cfgs += [dict(scene=n, kind=k) for n in names for k in FIDELITIES]
     if not quick:
         cfgs += [dict(scene=n, kind="reference") for n in ref_names]
-    if "steel_hold" in SCENES and (not only or "steel_hold" in only):
+    if "steel_hold" in FLEXIBLE and (not only or "steel_hold" in only):
         cfgs.append(dict(scene="steel_hold", kind="tutorial"))
     return cfgs
 
@@ -180,7 +181,7 @@ def choice(results, failed):
     """Per scene with a reference: θ error and cost of full (default), reduced, rigid and auto;
     the cheapest fidelity within THETA_TOL, and auto's cost over it."""
     rows = []
-    scenes = sorted({s for s, k in results if k == "reference"}, key=list(SCENES).index)
+    scenes = sorted({s for s, k in results if k == "reference"}, key=list(FLEXIBLE).index)
     why = {(f["scene"], f["kind"]): f["failure"] for f in failed}
     for scene in scenes:
         ref = np.array(results[(scene, "reference")]["theta"])

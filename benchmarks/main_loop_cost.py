@@ -3,8 +3,8 @@
     python benchmarks/main_loop_cost.py     # ~3-5 min on 2 shared cores
 
 The loop of `python -m controllers.experiment` (steel default, gravity, the PID and the LQR of
-`controllers.experiment.make_controller`, θ 0 → π/2 in 5 s, H = 0.01 s) run through the
-co-simulation master (`controllers.master.run_closed_loop`) on the model in-process, so that
+`controllers.design.defaults.make_controller`, θ 0 → π/2 in 5 s, H = 0.01 s) run through the
+co-simulation master (`controllers.cosim.master.run_closed_loop`) on the model in-process, so that
 what is compared is the plant's integration, not the FMI layer. Per controller, in fresh
 subprocesses of one invocation:
 
@@ -44,7 +44,7 @@ CONTROLLERS = ("pid", "lqr")
 
 class ModelPlant:
     """A model with `step`/`advance`, `theta`, `omega` and `rigid` behind the master's plant
-    interface (controllers.plants), or a recorded torque sequence replayed into it."""
+    interface (controllers.cosim.plants), or a recorded torque sequence replayed into it."""
 
     def __init__(self, model, kind: str, dt_max: float):
         self.m, self.kind, self.dt_max = model, kind, dt_max
@@ -82,8 +82,8 @@ def _model(kind: str):
 
 
 def worker(c: dict) -> dict:
-    from controllers.experiment import make_controller, saturation_limit
-    from controllers.master import run_closed_loop
+    from controllers.cosim.master import run_closed_loop
+    from controllers.design.defaults import make_controller, saturation_limit
     m = _model(c["kind"])
     plant = ModelPlant(m, c["kind"], 0.04)
     cpu = time.process_time()

@@ -1,6 +1,6 @@
 """Mesh convergence of the full model on the flexible scenes (issue 10).
 
-For each scene of pendulum_lab/flex_scenes.py (released and torque-driven, the steel default among them) and each candidate size
+For each flexible scene of pendulum_lab/scenes.py (released and torque-driven, the steel default among them) and each candidate size
 setting (elements across the rod width, segments on the hinge edge and the junction arc, rod
 width / element size at the rod-head corners, all at maxh 0.03; see fmu_pendulum/sizing.py) the full
 model (FEMPendulum, yoshida4, advance(Mz, H = 0.01, dt_max) with a small fixed dt_max so that
@@ -35,14 +35,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from common import RESULTS, machine_info, peak_rss_mb, run_worker, source_hash, write_csv  # noqa
-from pendulum_lab.flex_scenes import H, SCENES  # noqa: E402
+from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
 RAW = RESULTS / "mesh_convergence_raw.json"
 THETA_TOL = 3e-5   # [rad] max |θ − θ_fine| for a setting to pass
 TIP_TOL = 0.01     # max |tip − tip_fine| relative to the peak |tip_fine|
 BASE_MAXH = 0.03   # [m]
 # the steel default (the tutorial's body) as a check that the new default mesh keeps it converged
-STUDY_SCENES = {name: sc for name, sc in SCENES.items() if not name.endswith("_hold")}
+STUDY_SCENES = {name: sc for name, sc in FLEXIBLE.items() if not name.endswith("_hold")}
 
 
 def tip_operator(model):
@@ -77,8 +77,9 @@ def worker(cfg: dict) -> dict:
     from fmu_pendulum import FEMPendulum, PendulumParams, SolverOptions
     from fmu_pendulum.geometry import make_mesh
     from fmu_pendulum.sizing import local_sizes
-    over, theta0, torque, _ = STUDY_SCENES[cfg["scene"]]
-    p = PendulumParams(**dict(over, maxh=cfg["maxh"], max_dofs=10 ** 6))
+    sc = STUDY_SCENES[cfg["scene"]]
+    theta0, torque = sc.theta0, sc.torque
+    p = PendulumParams(**dict(sc.params, maxh=cfg["maxh"], max_dofs=10 ** 6))
     sizes = local_sizes(p, cfg["rod_across"], cfg["hinge_across"], cfg["corner_across"])
     if cfg.get("hinge_corner_across"):     # exploration only: graded hinge-edge ends
         sizes = dataclasses.replace(
@@ -120,7 +121,7 @@ def run_all(scenes, candidates, dt_max, t_scale):
     raw = load_raw()
     done = {_key(r) for r in raw}
     for scene in scenes:
-        t_end = STUDY_SCENES[scene][3] * t_scale
+        t_end = STUDY_SCENES[scene].t_end * t_scale
         for ra, ha, ca in candidates:
             for maxh in (BASE_MAXH, BASE_MAXH / 2):
                 cfg = {"scene": scene, "rod_across": ra, "hinge_across": ha, "corner_across": ca,

@@ -33,8 +33,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout's package
 from fmu_pendulum.corotation import rotate_by  # noqa: E402
 from fmu_pendulum.fem import FullPendulum, SolverOptions  # noqa: E402
-from fmu_pendulum.params import PendulumParams  # noqa: E402
-from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
+from fmu_pendulum.params import G_EARTH, PendulumParams  # noqa: E402
+from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 DEFAULT_SCENES = ("steel_torque", "soft_torque", "slender_torque", "slender_2mm_torque")
@@ -59,18 +59,18 @@ def elastic_energy(m: FullPendulum) -> float:
 
 
 def run(scene: str, variant: str, t_end: float) -> dict:
-    over, theta0, torque, _ = SCENES[scene]
+    sc = FLEXIBLE[scene]
     cls = _StageRefresh if variant == "refresh" else FullPendulum
     opt = SolverOptions(full_after=2) if variant == "newton" else SolverOptions()
     dt_max = 0.0025 if variant == "dt/4" else 0.04
-    m = cls(PendulumParams(**over), theta0=theta0, options=opt)
-    law = hold_law(m.rigid) if torque == "hold" else None
-    scale = m.rigid.mass * 9.81 * m.rigid.l_com
+    m = cls(PendulumParams(**sc.params), theta0=sc.theta0, options=opt)
+    law = sc.law(m.rigid)
+    scale = m.rigid.mass * G_EARTH * m.rigid.l_com
     peak = 0.0
     t0 = time.perf_counter()
     for k in range(int(round(t_end / H))):
         t = k * H
-        m.advance(law(m.theta, m.omega, t) if law else torque(t), H, dt_max)
+        m.advance(law(m.theta, m.omega, t), H, dt_max)
         peak = max(peak, elastic_energy(m) / scale)
     wall = time.perf_counter() - t0
     s = m.stats
@@ -82,8 +82,8 @@ def run(scene: str, variant: str, t_end: float) -> dict:
 def iteration_costs(scene: str) -> tuple[float, float]:
     """Wall time of one quasi-Newton iteration (residual, solve, update) and of one full-Newton
     update (assembly + UMFPACK) at the first stage of the scene [s]."""
-    over, theta0, torque, _ = SCENES[scene]
-    m = FullPendulum(PendulumParams(**over), theta0=theta0)
+    sc = FLEXIBLE[scene]
+    m = FullPendulum(PendulumParams(**sc.params), theta0=sc.theta0)
     dt, Mz = 0.0135, 2.0
     st = m._state
     m._u_old[:] = st.u

@@ -34,7 +34,7 @@ from common import RESULTS, machine_info, write_csv  # noqa: E402
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
 from fmu_pendulum.errors import StepFailure  # noqa: E402
 from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
-from pendulum_lab.flex_scenes import BODIES, H  # noqa: E402
+from pendulum_lab.scenes import BODIES, H  # noqa: E402
 
 REF_DT = 0.000625
 REF_SCHEME = "suzuki4"  # yoshida4 at 0.0025 s is 6e-3 rad off on the soft body at 0.45 Ω₁

@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, machine_info, write_csv  # noqa: E402
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
 from fmu_pendulum.reduced import ReducedPendulum  # noqa: E402
-from pendulum_lab.scenes import SCENES, rigid_reference, run_scene  # noqa: E402
+from pendulum_lab.scenes import BASIC, rigid_reference, run_scene  # noqa: E402
 from pendulum_lab.twist import body_frame, frequency, head_rotation_vector  # noqa: E402
 
 MAXH = float(os.environ.get("MAXH", 0.03))
@@ -29,9 +29,9 @@ OUT = RESULTS / "reduced_vs_full.csv"
 
 def main():
     rows = []
-    for name, sc0 in SCENES.items():
+    for name, sc0 in BASIC.items():
         sc = dataclasses.replace(sc0, torque=lambda t, f=sc0.torque: f(H * math.floor(t / H + 1e-9)))
-        p = PendulumParams(maxh=MAXH, gravity=sc.gravity, follower=sc.follower)
+        p = PendulumParams(maxh=MAXH, **sc.params)
         th_full = {}
         for dt in (0.0025, 0.005):
             f = FullPendulum(p, sc.theta0, sc.omega0, SolverOptions(scheme="suzuki4"))

@@ -28,15 +28,15 @@ from common import RESULTS, machine_info  # noqa: E402
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions  # noqa: E402
 from fmu_pendulum.errors import StepFailure  # noqa: E402
-from pendulum_lab.flex_scenes import H, SCENES, hold_law  # noqa: E402
+from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
 RUNS = (("yoshida4", 0.0025), ("suzuki4", 0.000625))
 
 
 def theta_trajectory(scene: str, scheme: str, dt_max: float, t_end: float) -> np.ndarray:
-    over, theta0, torque, _ = SCENES[scene]
-    m = FullPendulum(PendulumParams(**over), theta0, 0.0, SolverOptions(scheme=scheme))
-    law = hold_law(m.rigid) if torque == "hold" else (lambda th, om, t: torque(t))
+    sc = FLEXIBLE[scene]
+    m = FullPendulum(PendulumParams(**sc.params), sc.theta0, 0.0, SolverOptions(scheme=scheme))
+    law = sc.law(m.rigid)
     th = [m.theta]
     for k in range(int(round(t_end / H))):
         m.advance(law(m.theta, m.omega, k * H), H, dt_max)
@@ -49,7 +49,7 @@ def main(argv=None):
     ap.add_argument("--only", help="comma-separated scenes (default: all)")
     ap.add_argument("--t-end", type=float, help="horizon [s] (default: the scene's)")
     args = ap.parse_args(argv)
-    names = args.only.split(",") if args.only else list(SCENES)
+    names = args.only.split(",") if args.only else list(FLEXIBLE)
     lines = ["# Time convergence of flex_cost's references (benchmarks/reference_check.py)", "",
              ", ".join(f"{k}: {v}" for k, v in machine_info().items()), "",
              "Default mesh of each body, H = 0.01; max |θ(yoshida4, dt_max 0.0025) − "
@@ -57,7 +57,7 @@ def main(argv=None):
              "| scene | horizon [s] | max θ difference [rad] | wall [s] | verdict |",
              "|---|---|---|---|---|"]
     for scene in names:
-        t_end = args.t_end or SCENES[scene][3]
+        t_end = args.t_end or FLEXIBLE[scene].t_end
         t0 = time.perf_counter()
         try:
             a, b = (theta_trajectory(scene, s, dt, t_end) for s, dt in RUNS)

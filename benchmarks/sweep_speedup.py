@@ -7,7 +7,7 @@ step: controller {pid, lqr} × gain_scale {0.75, 1, 1.25, 1.5} × r_head {0.055,
 changes the FMU's mesh and mass properties, so each reset really re-initializes the model).
 
 In one invocation:
-1. serial: `controllers.sweep.run_sweep(serial=True)` in this process, one reused FMU instance;
+1. serial: `controllers.sweep.driver.run_sweep(serial=True)` in this process, one reused FMU instance;
 2. distributed: a LocalCluster of 2 single-threaded worker processes is started (timed
    separately), then the same sweep is run on it (`run_sweep(scheduler=...)`).
 The speed-up is serial wall time / distributed sweep wall time, the cluster start-up excluded
@@ -101,7 +101,8 @@ def compare(a: dict, b: dict) -> list[str]:
 
 def run_pair(spec, fmu, workers: int, tmp: Path, i: int) -> dict:
     """One serial sweep, then one on a fresh LocalCluster of `workers` processes."""
-    from controllers.sweep import local_cluster, run_sweep
+    from controllers.sweep.cluster import local_cluster
+    from controllers.sweep.driver import run_sweep
 
     quiet = dict(progress=False, plot=False, log=lambda m: None)
     load = os.getloadavg()[0]
@@ -128,8 +129,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=RESULTS / "sweep_speedup.csv")
     args = ap.parse_args(argv)
 
-    from controllers.experiment import DEFAULT_FMU, ensure_fmu
-    from controllers.sweep import build_parser, spec_from_args
+    from controllers.cosim.build import DEFAULT_FMU, ensure_fmu
+    from controllers.sweep.cli import build_parser, spec_from_args
 
     fmu = ensure_fmu(DEFAULT_FMU)
     spec = spec_from_args(build_parser().parse_args(ARGS), fmu)

@@ -56,13 +56,13 @@ REF_CHECK = {"model": "suzuki4", "dt": 0.005, "maxh": 0.03, "order": 2}
 def closed_loop_controller():
     """Fresh controller law (θ, ω, t) -> Mz for the closed-loop scene.
 
-    The project's closed-loop experiment design (`controllers.experiment.make_controller`):
-    `controllers.pid.PID`, gains by pole placement from the torque budget, saturation
+    The project's closed-loop experiment design (`controllers.design.defaults.make_controller`):
+    `controllers.design.pid.PID`, gains by pole placement from the torque budget, saturation
     3·m g ℓ, set-point π/2 from rest, sampled at the communication step PID_H. The design uses
     the nominal plant constants of the default mesh for every configuration, as a user's
     controller would, so only the plant model differs between runs.
     """
-    from controllers.experiment import make_controller, saturation_limit
+    from controllers.design.defaults import make_controller, saturation_limit
     ctrl, _ = make_controller("pid", NOMINAL, 0.0, PID_SETPOINT, PID_H, saturation_limit(NOMINAL))
 
     def law(theta, omega, t):
@@ -77,7 +77,7 @@ def _nominal():
 
 
 NOMINAL = _nominal()
-CONTROLLER_DESCRIPTION = ("controllers.pid.PID via controllers.experiment.make_controller('pid'), "
+CONTROLLER_DESCRIPTION = ("controllers.design.pid.PID via controllers.design.defaults.make_controller('pid'), "
                           f"set-point pi/2 from rest, H={PID_H} s, saturation 3 m g l, nominal plant")
 
 
@@ -105,12 +105,12 @@ def run_comm(model, dt, H, t_end, law):
 
 def comm_scene(name):
     """(H, t_end, law) of the scenes driven at a fixed communication step, else None."""
-    from pendulum_lab.scenes import SCENES
+    from pendulum_lab.scenes import BASIC
     if name == "pid":
         ctrl, _ = closed_loop_controller()
         return PID_H, PID_T_END, ctrl
     if name == "sine_gravity":
-        sc = SCENES[name]
+        sc = BASIC[name]
         return SINE_H, sc.t_end, lambda th, om, t: sc.torque(t)
     return None
 
@@ -140,15 +140,15 @@ def make_model(cfg, params, theta0, omega0, mesh):
 def worker(cfg: dict) -> dict:
     from fmu_pendulum import PendulumParams
     from fmu_pendulum.geometry import make_mesh
-    from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
+    from pendulum_lab.scenes import BASIC, rigid_reference, run_scene
 
     base = PendulumParams(maxh=cfg["maxh"], order=cfg["order"])
     t0 = time.perf_counter()
     mesh = make_mesh(base)
     out = {"config": cfg, "scenes": {}, "mesh_s": time.perf_counter() - t0}
     for name in cfg.get("scenes", SCENE_NAMES):
-        sc = SCENES.get(name)
-        gravity = True if name == "pid" else sc.gravity
+        sc = BASIC.get(name)
+        gravity = True if name == "pid" else sc.params["gravity"]
         p = base.with_(gravity=gravity)
         th0, om0 = (0.0, 0.0) if name == "pid" else (sc.theta0, sc.omega0)
         t0 = time.perf_counter()

@@ -16,10 +16,11 @@ import time
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions, StepFailure
 from fmu_pendulum.fidelity import DEFAULT_DT_MAX
 from fmu_pendulum.geometry import make_mesh
+from fmu_pendulum.params import G_EARTH
 from fmu_pendulum.reduced import ReducedPendulum
 from fmu_pendulum.rigid import RigidPendulum, RigidProperties
 
-from .flex_scenes import BODIES, square_wave
+from .scenes import BODIES, square_wave
 from .tutorial_scheme import TutorialPendulum
 
 # FEM settings of the suite: the FMU's default internal step; suzuki4 is the composition the
@@ -220,7 +221,7 @@ def run_case(c: dict) -> dict:
                 l_drift = max(l_drift, abs(m.angular_momentum() - L0) / abs(L0))
     wall, cpu = time.perf_counter() - t_wall, time.process_time() - t_cpu
     props = m.rigid
-    mgl = props.mass * 9.81 * props.l_com
+    mgl = props.mass * G_EARTH * props.l_com
     e_end = m.energy()
     scale = {"mgl": mgl, "kin0": 0.5 * props.inertia * c["omega0"] ** 2,
              "kin_end": e_end["kinetic"], "kin_max": kin_max}[c["e_scale"]]
@@ -264,7 +265,7 @@ def verdict(c, r):
 
 
 def flex_cases(fem: dict, q: float) -> list[dict]:
-    """The flexible bodies of issue 10 (pendulum_lab.flex_scenes), released from π/2 and driven
+    """The flexible bodies of issue 10 (pendulum_lab.scenes.BODIES), released from π/2 and driven
     by the ±2 N m square wave from rest, at H = 0.01 and the FMU's dt_max, on the body's default
     mesh; bound: energy balance ≤ FLEX_ENERGY_TOL of m g ℓ, no failed or rejected step."""
     out = []

@@ -9,15 +9,15 @@ from the same mesh's m, I, ℓ.
 import numpy as np
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
-from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
+from pendulum_lab.scenes import BASIC, rigid_reference, run_scene
 
 COARSE = 0.06
 
 
 def scene_error(scene_name, dt, scheme="yoshida4", maxh=COARSE, t_end=None):
     """max |θ − θ_rigid| and max |ω − ω_rigid| over the scene, plus the model."""
-    sc = SCENES[scene_name]
-    m = FullPendulum(PendulumParams(gravity=sc.gravity, follower=sc.follower, maxh=maxh),
+    sc = BASIC[scene_name]
+    m = FullPendulum(PendulumParams(**sc.params, maxh=maxh),
                     theta0=sc.theta0, omega0=sc.omega0, options=SolverOptions(scheme=scheme))
     t, th, om = run_scene(m, sc, dt, t_end)
     thr, omr = rigid_reference(m.rigid, sc, t)

@@ -5,10 +5,11 @@ import control
 import numpy as np
 import pytest
 
-from controllers.lqr import LQR, augmented_discrete_model, linearized_model
-from controllers.master import run_closed_loop
-from controllers.metrics import step_metrics
-from controllers.plants import RigidPlant
+from controllers.design.discrete import discretize_with_integral, linearized_model
+from controllers.design.lqr import LQR
+from controllers.cosim.master import run_closed_loop
+from controllers.experiment.metrics import step_metrics
+from controllers.cosim.plants import RigidPlant
 from fmu_pendulum.rigid import RigidProperties
 
 PROPS = RigidProperties(mass=1.0842961, inertia=0.0442268, l_com=0.1816509, g=9.81)
@@ -18,7 +19,7 @@ REF = math.pi / 2
 
 def test_augmented_model_is_c2d_plus_summed_error():
     dt = 0.01
-    a, b = augmented_discrete_model(PROPS, 1.0, dt)
+    a, b = discretize_with_integral(linearized_model(PROPS, 1.0), dt)
     d = control.c2d(linearized_model(PROPS, 1.0), dt)
     np.testing.assert_array_equal(a[:2, :2], d.A)
     np.testing.assert_array_equal(b[:2, 0], np.asarray(d.B)[:, 0])

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.metrics import format_table, step_metrics
+from controllers.experiment.metrics import format_table, step_metrics
 
 T = np.linspace(0.0, 10.0, 100001)  # dt = 1e-4: the metrics are read off the grid to ~dt
 

@@ -5,7 +5,7 @@ import control
 import numpy as np
 import pytest
 
-from controllers.pid import (PID, PIDGains, bandwidth_from_torque_budget, linearized_pendulum,
+from controllers.design.pid import (PID, PIDGains, bandwidth_from_torque_budget, linearized_pendulum,
                              place_pid)
 from fmu_pendulum.rigid import RigidProperties
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.master import read_csv, read_csv_comments
+from controllers.cosim.master import read_csv, read_csv_comments
 from fmu_pendulum.rigid import RigidProperties, simulate
 
 REPO = Path(__file__).resolve().parent.parent

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.master import read_csv
+from controllers.cosim.master import read_csv
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -29,7 +29,7 @@ def residual(t, tip, window):
 
 @pytest.fixture(scope="module")
 def soft_run(fmu_path, tmp_path_factory):
-    """0.9 s: both designs settle to 1e-3 rad by 0.38 s (measured: LQR 0.255, flex 0.375 s),
+    """0.9 s: both designs settle to 1e-3 rad by 0.38 s (measured: LQR 0.255, shaped 0.375 s),
     so the residual window, the final 0.3 s, starts after settling."""
     out = tmp_path_factory.mktemp("soft")
     proc = cli("--scene", "soft", "--fmu", fmu_path, "--duration", "0.9", "--out", str(out),
@@ -42,14 +42,14 @@ def test_soft_scene_csv_has_the_tip_columns(soft_run):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     d = read_csv(out / "closed_loop.csv")
     assert len(d) == 361 and d["time"][1] == pytest.approx(0.0025)
-    for c in ("lqr", "flex"):
+    for c in ("lqr", "shaped"):
         for sig in ("theta", "omega", "Mz", "tip_deflection", "root_strain"):
             assert f"{c}_fem_{sig}" in d.dtype.names and f"{c}_rigid_{sig}" in d.dtype.names
         assert np.all(d[f"{c}_rigid_tip_deflection"] == 0.0)
         assert np.abs(d[f"{c}_fem_tip_deflection"]).max() > 1e-5  # the FEM body deflects
         assert np.abs(d[f"{c}_fem_Mz"]).max() <= 1.0  # the scene's saturation
     assert (out / "closed_loop.png").stat().st_size > 10_000
-    for row in ("LQR FMU full", "FLEX FMU full", "LQR rigid ODE"):
+    for row in ("LQR FMU full", "SHAPED FMU full", "LQR rigid ODE"):
         assert row in proc.stdout
     assert "[FAIL]" not in proc.stdout, proc.stdout
 
@@ -59,15 +59,15 @@ def test_shaped_design_removes_the_residual_vibration(soft_run):
     d = read_csv(out / "closed_loop.csv")
     t = d["time"]
     r_lqr = residual(t, d["lqr_fem_tip_deflection"], 0.3)
-    r_flex = residual(t, d["flex_fem_tip_deflection"], 0.3)
-    print(f"residual over the last 0.3 s: LQR {r_lqr:.3e} m, shaped {r_flex:.3e} m, "
-          f"ratio {r_lqr / r_flex:.1f}")
+    r_shaped = residual(t, d["shaped_fem_tip_deflection"], 0.3)
+    print(f"residual over the last 0.3 s: LQR {r_lqr:.3e} m, shaped {r_shaped:.3e} m, "
+          f"ratio {r_lqr / r_shaped:.1f}")
     # measured (0.9 s, maxh 0.06, deterministic): LQR 1.288e-4 m, shaped 3.17e-6 m, ratio 40.7.
     # The acceptance ratio is 5; the rigid design's ringing is undamped, so it cannot shrink
     # below half its measured size (5e-5), and the shaped one stays 3x under its measured size
-    assert r_lqr / r_flex >= 5.0
-    assert r_lqr > 5e-5 and r_flex < 1e-5
-    for c in ("lqr", "flex"):
+    assert r_lqr / r_shaped >= 5.0
+    assert r_lqr > 5e-5 and r_shaped < 1e-5
+    for c in ("lqr", "shaped"):
         assert np.abs(d[f"{c}_fem_theta"][t >= 0.6] - 0.2).max() <= 1e-3
 
 
@@ -82,9 +82,9 @@ def test_rigid_fidelity_shows_no_tip_vibration(fmu_path, tmp_path):
                "--out", str(tmp_path), "--no-plot", "--no-progress", cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     d = read_csv(tmp_path / "closed_loop.csv")
-    for c in ("lqr", "flex"):
+    for c in ("lqr", "shaped"):
         assert np.all(d[f"{c}_fem_tip_deflection"] == 0.0)
         assert np.all(d[f"{c}_fem_root_strain"] == 0.0)
     assert proc.stdout.count("no tip vibration") == 2 and "[FAIL]" not in proc.stdout
-    # the rigid FMU reports f1 = inf: the flex design falls back to the rigid LQR
+    # the rigid FMU reports f1 = inf: the shaped design falls back to the rigid LQR
     assert "no_mode=1" in proc.stdout

@@ -11,7 +11,7 @@ from fmu_pendulum.corotation import rotate_by
 from fmu_pendulum.fidelity import decode_state, encode_state
 from fmu_pendulum.stepping import COMPOSITIONS
 from fmu_pendulum.vibration import EXCITED_COUPLING, EXCITED_DT, phase_error
-from pendulum_lab.flex_scenes import H, square_wave
+from pendulum_lab.scenes import H, square_wave
 
 SOFT = dict(E=1e8, gravity=True)
 

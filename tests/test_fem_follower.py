@@ -11,7 +11,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from fmu_pendulum import FullPendulum, PendulumParams
-from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
+from pendulum_lab.scenes import BASIC, rigid_reference, run_scene
 
 from fem_helpers import COARSE
 
@@ -20,14 +20,14 @@ M = 0.2
 
 def _run(follower, t_end=1.3):
     m = FullPendulum(PendulumParams(gravity=False, follower=follower, maxh=COARSE))
-    t, th, om = run_scene(m, SCENES["torque"], 0.01, t_end)
+    t, th, om = run_scene(m, BASIC["torque"], 0.01, t_end)
     return m, t, th, om
 
 
 def test_follower_tracks_rigid_and_fixed_load_loses_torque():
     mf, t, th_f, om_f = _run(True)
     _, _, th_x, om_x = _run(False)
-    th_r, _ = rigid_reference(mf.rigid, SCENES["torque"], t)
+    th_r, _ = rigid_reference(mf.rigid, BASIC["torque"], t)
     print(f"follower − rigid {np.max(np.abs(th_f - th_r)):.3e}")
     assert np.max(np.abs(th_f - th_r)) < 4.5e-6
 

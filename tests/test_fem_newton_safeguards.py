@@ -7,7 +7,7 @@ import numpy as np
 
 from fmu_pendulum import FullPendulum, PendulumParams
 from fmu_pendulum.stepping import COMPOSITIONS
-from pendulum_lab.flex_scenes import H, SCENES, hold_law
+from pendulum_lab.scenes import FLEXIBLE, H
 
 
 def _stage_at_predictor(m, Mz, dt):
@@ -53,9 +53,9 @@ def test_a_runaway_quasi_newton_iteration_is_finished_in_full_newton_not_rejecte
     # does not resolve, the predictor is ~1 mm off, and the reference tangent runs away. Before
     # the safeguard: 5 rejected steps in these 0.05 s (118 per simulated second); now none,
     # and the iteration goes back to its best iterate on most steps
-    over, theta0, _, _ = SCENES["slender_2mm_hold"]
-    m = FullPendulum(PendulumParams(**over), theta0=theta0)
-    law = hold_law(m.rigid)
+    sc = FLEXIBLE["slender_2mm_hold"]
+    m = FullPendulum(PendulumParams(**sc.params), theta0=sc.theta0)
+    law = sc.law(m.rigid)
     for k in range(5):
         m.advance(law(m.theta, m.omega, k * H), H, 0.04)
     assert m.stats["rejections"] == 0, m.stats

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.master import (COMPLETED, FAILED, INTERRUPTED, Progress, read_csv,
+from controllers.cosim.master import (COMPLETED, FAILED, INTERRUPTED, Progress, read_csv,
                                 read_csv_comments, run_closed_loop, write_csv)
-from controllers.pid import PID, bandwidth_from_torque_budget, place_pid
-from controllers.plants import PlantStepError, RigidPlant
+from controllers.design.pid import PID, bandwidth_from_torque_budget, place_pid
+from controllers.cosim.plants import PlantStepError, RigidPlant
 from fmu_pendulum.rigid import RigidProperties, simulate
 
 from fmu_helpers import run_driver

@@ -17,16 +17,16 @@ import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
 from fmu_pendulum.reduced import ReducedPendulum
-from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
+from pendulum_lab.scenes import BASIC, rigid_reference, run_scene
 
 T_END = 0.5
 DT = 0.01
 
 
-@pytest.mark.parametrize("name", sorted(SCENES))
+@pytest.mark.parametrize("name", sorted(BASIC))
 def test_reduced_agrees_with_full_and_rigid(name):
-    sc = SCENES[name]
-    p = PendulumParams(maxh=0.06, gravity=sc.gravity, follower=sc.follower)
+    sc = BASIC[name]
+    p = PendulumParams(maxh=0.06, **sc.params)
     full = FullPendulum(p, sc.theta0, sc.omega0, SolverOptions(scheme="suzuki4"))
     red = ReducedPendulum(p, sc.theta0, sc.omega0, mesh=full.mesh)
     t, th_full, om_full = run_scene(full, sc, DT, T_END)

@@ -4,7 +4,7 @@ The FMU is never loaded in the pytest process (pythonfmu can abort at interprete
 command runs in subprocesses (own LocalCluster, --serial), or here with `--scheduler` against a
 module cluster started here, where only the workers load the FMU. That cluster's workers carry
 the test-only hook that makes one chosen run end its worker process with os._exit the first
-time (controllers.sweep_run.EXIT_ON/EXIT_MARKER).
+time (controllers.sweep.run.EXIT_ON/EXIT_MARKER).
 Short experiments (0.5–2 s; reduced fidelity where the FEM model matters, rigid where only the
 sweep machinery is tested) keep the file at about a minute.
 """
@@ -46,7 +46,7 @@ def sweep(*args, timeout=240):
 def sweep_here(capsys, *args):
     """The command in this process, for --scheduler runs: the FMU is loaded by the cluster's
     workers only, never here. (returncode, stdout)"""
-    from controllers.sweep import main
+    from controllers.sweep.cli import main
 
     capsys.readouterr()
     rc = main(["--fmu", built_fmu(), "--no-progress", *args])
@@ -216,8 +216,8 @@ def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):
     script = textwrap.dedent(f"""
         import json, os, sys
         from types import SimpleNamespace
-        from controllers.sweep import spec_from_args, build_parser
-        from controllers.sweep_run import run_config
+        from controllers.sweep.cli import spec_from_args, build_parser
+        from controllers.sweep.run import run_config
         fmu = {built_fmu()!r}
         def cfg(*a):
             args = build_parser().parse_args([*a, "--t-end", "0.5"])
@@ -258,7 +258,7 @@ def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):
     (["--workers", "0"], "--workers must be >= 1"),
 ])
 def test_bad_command_lines_are_argparse_errors(args, message, capsys):
-    from controllers.sweep import main
+    from controllers.sweep.cli import main
 
     with pytest.raises(SystemExit) as exc:
         main(["--fmu", built_fmu(), *args])
@@ -267,7 +267,7 @@ def test_bad_command_lines_are_argparse_errors(args, message, capsys):
 
 
 def test_a_retry_keeps_the_first_reason():
-    from controllers.sweep import after_retry
+    from controllers.sweep.run import after_retry
 
     crash = {"status": "crashed", "message": "RuntimeError: boom (x.py:1)", "attempts": 1}
     ok = {"status": "completed", "message": "", "attempts": 2, "rise_time": 0.8}
@@ -279,7 +279,7 @@ def test_a_retry_keeps_the_first_reason():
 
 
 def test_out_holding_another_sweep_is_refused(tmp_path, capsys):
-    from controllers.sweep import main
+    from controllers.sweep.cli import main
 
     (tmp_path / "runs.csv").write_text("key,controller,other\n")
     assert main(["--fmu", built_fmu(), "--serial", "--out", str(tmp_path)]) == 2
@@ -288,12 +288,11 @@ def test_out_holding_another_sweep_is_refused(tmp_path, capsys):
 
 def test_local_cluster_workers_run_with_glibc_malloc_defaults():
     """The command's own LocalCluster unsets the Nanny's MALLOC_TRIM_THRESHOLD_ (12 % CPU per
-    run, see controllers/sweep.py) and keeps one BLAS thread per worker."""
+    run, see controllers/sweep/cluster.py) and keeps one BLAS thread per worker."""
     pytest.importorskip("distributed")
     from distributed import Client
 
-    from controllers.sweep import local_cluster
-    from controllers.sweep_run import worker_environment
+    from controllers.sweep.cluster import local_cluster, worker_environment
 
     with local_cluster(1) as c, Client(c) as client:
         env = next(iter(client.run(worker_environment).values()))

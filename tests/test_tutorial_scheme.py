@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
-from pendulum_lab.scenes import SCENES, rigid_reference, run_scene
+from pendulum_lab.scenes import BASIC, rigid_reference, run_scene
 from pendulum_lab.tutorial_scheme import TutorialPendulum
 
-SCENE = SCENES["torque"]
-P = PendulumParams(maxh=0.06, gravity=SCENE.gravity)
+SCENE = BASIC["torque"]
+P = PendulumParams(maxh=0.06, **SCENE.params)
 
 
 @pytest.fixture(scope="module")

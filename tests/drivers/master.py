@@ -3,9 +3,9 @@ import math
 import os
 import signal
 
-from controllers.master import run_closed_loop, write_csv
-from controllers.pid import PID, bandwidth_from_torque_budget, place_pid
-from controllers.plants import FMUPlant, RigidPlant
+from controllers.cosim.master import run_closed_loop, write_csv
+from controllers.design.pid import PID, bandwidth_from_torque_budget, place_pid
+from controllers.cosim.plants import FMUPlant, RigidPlant
 
 REF, H = math.pi / 2, 0.01
 

@@ -26,12 +26,25 @@ def step_metrics(t, theta, Mz, theta_ref: float, hold_window: float = 1.0,
                  tol: float = 1e-3, settling_threshold: float = 0.02) -> dict:
     """Metrics of a step from theta[0] to the constant theta_ref.
 
-    t, theta, Mz: 1-D arrays of equal length (time [s], angle [rad], torque [N m]).
-    hold_window: the final stretch [s] over which the steady-state error is taken.
-    tol: band [rad] for `settling_time_tol`, the time after which |θ − θ_ref| ≤ tol for good.
-    Returns a dict with rise_time, overshoot [%], settling_time, settling_time_tol [s] (NaN if the
-    run never settles; rise, overshoot and settling NaN if it never reaches 90 % of the step),
-    steady_state_error [rad], peak_torque [N m].
+    Parameters
+    ----------
+    t, theta, Mz : array_like, shape (n,)
+        Time [s], angle [rad], torque [N m].
+    theta_ref : float
+        Set point [rad].
+    hold_window : float
+        The final stretch [s] over which the steady-state error is taken.
+    tol : float
+        Band [rad] for ``settling_time_tol``, the time after which |θ − θ_ref| ≤ tol for good.
+    settling_threshold : float
+        Relative band of ``settling_time`` (2 %).
+
+    Returns
+    -------
+    dict
+        rise_time, overshoot [%], settling_time, settling_time_tol [s] (NaN if the run never
+        settles; rise, overshoot and settling NaN if it never reaches 90 % of the step),
+        steady_state_error [rad], peak_torque [N m].
     """
     t, theta, Mz = (np.asarray(a, dtype=float) for a in (t, theta, Mz))
     step = theta_ref - theta[0]
@@ -62,8 +75,20 @@ def step_metrics(t, theta, Mz, theta_ref: float, hold_window: float = 1.0,
 
 
 def format_table(rows: list[tuple[str, dict]], extra: dict[str, str] | None = None) -> str:
-    """Plain-text table: one row per (label, metrics dict); extra = {header: key} columns with
-    values already present in the dicts (formatted with {:.2e}), or {header: (key, format)}."""
+    """Plain-text table of metrics.
+
+    Parameters
+    ----------
+    rows : list of (str, dict)
+        One row per (label, metrics dict); the dicts have every `METRIC_COLUMNS` key.
+    extra : dict, optional
+        Further columns: {header: key} (formatted with {:.2e}) or {header: (key, format)};
+        "-" where a row lacks the key.
+
+    Returns
+    -------
+    str
+    """
     extra = extra or {}
     headers = ["run"] + [f"{h} [{u}]" for _, h, u, _ in METRIC_COLUMNS] + list(extra)
     body = []

@@ -1,9 +1,9 @@
 """One sweep run, executed in a worker process (or serially in the caller's process).
 
 `run_config(cfg, fmu_path)` designs the controller for the configuration (the experiment's
-default design, `controllers.experiment.make_controller`, then scaled by `gain_scale`), runs it in
+default design, `controllers.design.defaults.make_controller`, then scaled by `gain_scale`), runs it in
 closed loop against the FMU and against the rigid ODE (same master, same m, I, ℓ read from the
-FMU), and returns one result row: the metrics of `controllers.experiment.evaluate`, the status and
+FMU), and returns one result row: the metrics of `controllers.experiment.run.evaluate`, the status and
 the wall time. It never raises for a failed run: an FMU that refuses (initialization with an
 invalid parameter, or a discarded step) gives status "discarded" with the FMU's message, any other
 exception "crashed" with the error.
@@ -17,10 +17,10 @@ again (tests/test_fmu_step_api.py checks the defaults after reset); tests/test_s
 a crash (an exception that may have left the instance in any state) and for a retry the instance
 is freed and a fresh one is made.
 
-The FMU file reaches a Dask worker through `FMUShipment`, a worker plugin that carries the FMU's
+The FMU file reaches a Dask worker through `controllers.sweep.cluster.FMUShipment`, a worker plugin that carries the FMU's
 bytes: the scheduler keeps it and hands it to every worker that joins, also one restarted after a
 crash, which writes it once into its local directory. The FMU is then extracted once per process
-(`controllers.plants._extracted`).
+(`controllers.cosim.fmi.extracted_copy`).
 """
 from __future__ import annotations
 
@@ -33,7 +33,8 @@ import time
 import traceback
 from pathlib import Path
 
-from .plants import FMI2_ERROR, FMUPlant, PlantStepError, fmi_callbacks
+from ..cosim.fmi import extracted_copy, fmi_callbacks
+from ..cosim.plants import FMUPlant, PlantStepError
 
 COMPLETED, DISCARDED, CRASHED = "completed", "discarded", "crashed"
 METRICS = ("rise_time", "overshoot", "settling_time", "settling_time_tol", "steady_state_error",
@@ -52,16 +53,13 @@ class _Slot:
         self.fmu_path, self.fmu, self.used, self.log = fmu_path, None, False, []
         self.instantiations = 0
 
-    def _callbacks(self):
-        return fmi_callbacks(self.log)
-
     def acquire(self, md, unzipdir: str):
         """The instance, ready for setupExperiment: instantiated the first time, reset after."""
         del self.log[:]
         if self.fmu is None:
             from fmpy.fmi2 import FMU2Slave
 
-            self._cb = self._callbacks()  # referenced for the lifetime of the instance
+            self._cb = fmi_callbacks(self.log)  # referenced for the lifetime of the instance
             self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                                  modelIdentifier=md.coSimulation.modelIdentifier,
                                  instanceName="pendulum")
@@ -85,10 +83,10 @@ class _Slot:
 _SLOTS: dict[tuple[str, int], _Slot] = {}
 
 
-def slot_for(fmu_path: str) -> _Slot:
+def _slot_for(fmu_path: str) -> _Slot:
     """This thread's instance of fmu_path. One per thread: a foreign cluster whose workers run
     several threads then runs several independent instances per process (correct, but they
-    share the GIL; `controllers.sweep` warns about such workers)."""
+    share the GIL; `controllers.sweep.cluster` warns about such workers)."""
     key = (str(fmu_path), threading.get_ident())
     if key not in _SLOTS:
         _SLOTS[key] = _Slot(str(fmu_path))
@@ -96,24 +94,37 @@ def slot_for(fmu_path: str) -> _Slot:
 
 
 def release_process_fmu(fmu_path) -> None:
-    """Free this process's instance of fmu_path and delete the copy it extracted. Only for a
-    process about to end (the command's --serial mode, which leaves with os._exit and so skips
-    the atexit clean-up of controllers.plants._extracted)."""
-    import shutil
+    """Free this process's instance of fmu_path and delete the copy it extracted.
 
-    from .plants import _extracted
+    Only for a process about to end (the command's --serial mode, which leaves with os._exit and
+    so skips the atexit clean-up of `controllers.cosim.fmi.extracted_copy`).
+
+    Parameters
+    ----------
+    fmu_path : str or path
+        The .fmu file.
+    """
+    import shutil
 
     slots = [_SLOTS.pop(k) for k in list(_SLOTS) if k[0] == str(fmu_path)]
     for slot in slots:
         slot.discard()
     if slots:
-        shutil.rmtree(_extracted(str(fmu_path)), ignore_errors=True)
+        shutil.rmtree(extracted_copy(str(fmu_path)), ignore_errors=True)
 
 
 class PooledFMUPlant(FMUPlant):
     """FMUPlant on the process's reused instance: initialize() resets it, close() terminates it
     without freeing. Everything else (parameter conversion, stepping, log quoting, mass
-    properties) is FMUPlant's."""
+    properties) is FMUPlant's.
+
+    Parameters
+    ----------
+    slot : _Slot
+        This process's instance of the FMU.
+    parameters : dict
+        FMU parameters of the run.
+    """
 
     def __init__(self, slot: _Slot, parameters: dict):
         super().__init__(slot.fmu_path, parameters)
@@ -121,6 +132,13 @@ class PooledFMUPlant(FMUPlant):
         self.log = slot.log  # the slot's logger appends here
 
     def initialize(self, t0: float = 0.0):
+        """Reset (or first instantiate) the process's instance and initialize it.
+
+        Parameters
+        ----------
+        t0 : float
+            Start time [s].
+        """
         if self._initialized:
             return
         self._fmu = self.slot.acquire(self.md, self._unzipdir)
@@ -129,14 +147,12 @@ class PooledFMUPlant(FMUPlant):
         except Exception as exc:
             self.slot.discard()
             self._fmu = None
-            raise PlantStepError(f"FMU initialization failed: {exc}{self._log_tail()}") from exc
+            raise self._initialization_error(exc) from exc
         self._initialized = True
-        errors = [m for status, _, m in self.log if status >= FMI2_ERROR]
-        if errors:
-            self.close()
-            raise PlantStepError("FMU initialization failed: " + " | ".join(errors[-3:]))
+        self._check_initialization_log()
 
     def close(self):
+        """Terminate the instance, keeping it for the next run (freed if it refuses)."""
         fmu, self._fmu = self._fmu, None
         if fmu is not None and self._initialized:
             try:
@@ -148,6 +164,7 @@ class PooledFMUPlant(FMUPlant):
 
 # -- one run -----------------------------------------------------------------------------------
 def worker_id() -> str:
+    """host:pid of this process."""
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
@@ -156,12 +173,11 @@ def _design(cfg: dict, props, theta0: float):
     (settings.u_max, or sat_factor · m g ℓ), every gain multiplied by gain_scale."""
     from dataclasses import replace
 
-    from .experiment import G_STANDARD, make_controller
-    from .pid import PID
+    from ..design.defaults import make_controller, saturation_limit
+    from ..design.pid import PID
 
     s = cfg["settings"]
-    g = props.g if props.g > 0 else G_STANDARD
-    u_max = s["u_max"] if s["u_max"] is not None else s["sat_factor"] * props.mass * g * props.l_com
+    u_max = s["u_max"] if s["u_max"] is not None else saturation_limit(props, s["sat_factor"])
     ctrl, _ = make_controller(cfg["controller"], props, theta0, s["setpoint"], cfg["dt"], u_max)
     k = float(s["gain_scale"])
     if k != 1.0:
@@ -188,10 +204,10 @@ def _closed_loops(cfg: dict, slot: _Slot) -> dict:
     """Both loops and the metrics for cfg; raises PlantStepError if the FMU refuses."""
     import numpy as np
 
-    from .experiment import Config, ControllerRun, evaluate
-    from .flexrun import RESIDUAL_WINDOW, tip_metrics
-    from .master import COMPLETED as MASTER_COMPLETED, INTERRUPTED, run_closed_loop
-    from .plants import RigidPlant
+    from ..cosim.master import COMPLETED as MASTER_COMPLETED, INTERRUPTED, run_closed_loop
+    from ..cosim.plants import RigidPlant
+    from ..experiment.flexible import RESIDUAL_WINDOW, tip_metrics
+    from ..experiment.run import Config, ControllerRun, evaluate
 
     plant = PooledFMUPlant(slot, cfg["fmu_params"])
     plant.initialize(0.0)
@@ -227,15 +243,30 @@ def _closed_loops(cfg: dict, slot: _Slot) -> dict:
 
 
 def run_config(cfg: dict, fmu_path: str, attempt: int = 1, fresh: bool = False) -> dict:
-    """Run one configuration; its result row (never raises except KeyboardInterrupt).
+    """Run one configuration (never raises except KeyboardInterrupt).
 
-    attempt: 1 for the first try; a retry (attempt > 1) or fresh=True starts on a new instance.
-    Row: key, status, message, attempts, worker, wall_time and cpu_time (of this thread) [s],
-    instantiations (of this thread's instance so far), every METRICS and EXTRA value (NaN if the
-    run did not complete). A discarded step ends the run: its row keeps the FMU's message, not
-    the metrics of the part that ran.
+    A discarded step ends the run: its row keeps the FMU's message, not the metrics of the part
+    that ran.
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration (`controllers.sweep.grid.SweepSpec.runs`).
+    fmu_path : str
+        The .fmu file.
+    attempt : int
+        1 for the first try; a retry (attempt > 1) starts on a new instance.
+    fresh : bool
+        Start on a new instance also on the first try.
+
+    Returns
+    -------
+    dict
+        key, status, message, attempts, worker, wall_time and cpu_time (of this thread) [s],
+        instantiations (of this thread's instance so far), every METRICS and EXTRA value (NaN if
+        the run did not complete).
     """
-    slot = slot_for(fmu_path)
+    slot = _slot_for(fmu_path)
     if fresh or attempt > 1:
         slot.discard()
     start, cpu_start = time.perf_counter(), time.thread_time()
@@ -254,79 +285,25 @@ def run_config(cfg: dict, fmu_path: str, attempt: int = 1, fresh: bool = False) 
         text = " ".join(f"{type(exc).__name__}: {exc}".split())
         row.update(status=CRASHED, message=f"{text} ({Path(tb.filename).name}:{tb.lineno})")
     row["wall_time"] = time.perf_counter() - start
-    row["cpu_time"] = time.thread_time() - cpu_start  # well below wall_time: cores were shared
+    row["cpu_time"] = time.thread_time() - cpu_start
     row["instantiations"] = slot.instantiations
     return row
 
 
-# -- Dask side ---------------------------------------------------------------------------------
-try:
-    from distributed.diagnostics.plugin import WorkerPlugin
-except ImportError:  # pragma: no cover - serial runs need no Dask
-    WorkerPlugin = object
+def after_retry(first: dict, second: dict) -> dict:
+    """The row recorded for a retried run: the second attempt's, keeping the first's reason.
 
+    Parameters
+    ----------
+    first, second : dict
+        The rows of the two attempts.
 
-class FMUShipment(WorkerPlugin):
-    """Worker plugin carrying the FMU's bytes; `setup` writes them once per worker into the
-    worker's local directory (removed with the worker), in a folder per FMU content. name: one
-    per invocation (token), so one sweep unregistering its plugin at the end does not take the
-    FMU away from another sweep of the same FMU on a shared cluster."""
-
-    def __init__(self, data: bytes, digest: str, token: str = ""):
-        self.data, self.digest = data, digest
-        self.name = f"fem-pendulum-fmu-{digest[:16]}-{token}"
-        self.path = None
-
-    def setup(self, worker):
-        folder = Path(worker.local_directory) / f"fem-pendulum-fmu-{self.digest[:16]}"
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / "FEMPendulum.fmu"
-        if not path.exists():
-            tmp = path.with_suffix(f".{os.getpid()}.part")
-            tmp.write_bytes(self.data)
-            tmp.replace(path)
-        self.path = str(path)
-
-
-class IgnoreSigint(WorkerPlugin):
-    """Worker plugin for the command's own LocalCluster: its worker processes share the
-    terminal's process group, so Ctrl-C reaches them too; they ignore it and the command shuts
-    them down cleanly instead (a worker of a foreign cluster is never given this plugin)."""
-
-    name = "controllers-sweep-ignore-sigint"
-
-    def setup(self, worker):
-        import signal
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def dask_task(cfg: dict, plugin_name: str, attempt: int = 1) -> dict:
-    """The Dask task of one run: the shipped FMU of this worker, then `run_config`."""
-    from distributed import get_worker
-
-    return run_config(cfg, get_worker().plugins[plugin_name].path, attempt)
-
-
-def code_digest() -> str:
-    """sha256 (12 hex digits) of this process's controllers/*.py: client and workers must run
-    the same controller code for the rows to mean the same thing."""
-    import controllers
-
-    h = hashlib.sha256()
-    for f in sorted(Path(controllers.__file__).resolve().parent.glob("*.py")):
-        h.update(f.name.encode() + b"\0" + f.read_bytes())
-    return h.hexdigest()[:12]
-
-
-def worker_environment() -> dict:
-    """Where a worker imports from, its code digest and thread settings (checked by the tests)."""
-    import controllers
-
-    return {"controllers": str(Path(controllers.__file__).resolve().parent),
-            "code": code_digest(), "pid": os.getpid(),
-            "threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                                       "MKL_NUM_THREADS")},
-            "malloc_trim": os.environ.get("MALLOC_TRIM_THRESHOLD_")}
+    Returns
+    -------
+    dict
+    """
+    row = dict(second, attempts=2)
+    if first.get("message") != second.get("message"):
+        note = f"attempt 1 {first['status']}: {first.get('message', '')}"
+        row["message"] = f"{second['message']} ({note})" if second.get("message") else note
+    return row

@@ -25,16 +25,38 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from .discrete import gravity_stiffness
+
 
 @dataclass(frozen=True)
 class PIDGains:
-    kp: float  # proportional gain [N m/rad]
-    ki: float  # integral gain [N m/(rad s)]
-    kd: float  # derivative gain [N m s/rad]
-    tf: float  # derivative filter time constant [s]
+    """Gains of C(s) = Kp + Ki/s + Kd s/(Tf s + 1).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain [N m/rad].
+    ki : float
+        Integral gain [N m/(rad s)].
+    kd : float
+        Derivative gain [N m s/rad].
+    tf : float
+        Derivative filter time constant [s].
+    """
+
+    kp: float
+    ki: float
+    kd: float
+    tf: float
 
     def transfer_function(self) -> control.TransferFunction:
-        """C(s) = Kp + Ki/s + Kd s/(Tf s + 1) as a python-control transfer function."""
+        """C(s) = Kp + Ki/s + Kd s/(Tf s + 1).
+
+        Returns
+        -------
+        control.TransferFunction
+            From the error e [rad] to the torque [N m].
+        """
         s = control.tf("s")
         return self.kp + self.ki / s + self.kd * s / (self.tf * s + 1)
 
@@ -43,6 +65,11 @@ class PIDGains:
 
         Kd s/(Tf s+1) e = (Kd/Tf)(e − x_f) with x_f' = (e − x_f)/Tf, so the integral state is
         component 0 with output weight Ki; the anti-windup acts on that component.
+
+        Returns
+        -------
+        control.StateSpace
+            Two states, input e [rad], output torque [N m].
         """
         a = np.diag([0.0, -1.0 / self.tf])
         b = np.array([[1.0], [1.0 / self.tf]])
@@ -52,9 +79,21 @@ class PIDGains:
 
 
 def linearized_pendulum(props, theta_ref: float) -> control.TransferFunction:
-    """δθ/δMz of I θ'' = Mz − m g ℓ sin θ about the equilibrium θ_ref: 1/(I s² + m g ℓ cos θ_ref)."""
-    stiffness = props.mass * props.g * props.l_com * math.cos(theta_ref)
-    return control.tf([1.0], [props.inertia, 0.0, stiffness])
+    """The pendulum I θ'' = Mz − m g ℓ sin θ linearised about the equilibrium θ_ref.
+
+    Parameters
+    ----------
+    props : fmu_pendulum.rigid.RigidProperties
+        Mass properties m, I, ℓ, g.
+    theta_ref : float
+        Linearisation angle [rad].
+
+    Returns
+    -------
+    control.TransferFunction
+        δθ/δMz = 1/(I s² + m g ℓ cos θ_ref) [rad/(N m)].
+    """
+    return control.tf([1.0], [props.inertia, 0.0, gravity_stiffness(props, theta_ref)])
 
 
 def place_pid(props, theta_ref: float, omega_c: float, n_filter: float = 10.0) -> PIDGains:
@@ -68,10 +107,25 @@ def place_pid(props, theta_ref: float, omega_c: float, n_filter: float = 10.0) -
     so matching it to (s + ω_c)³ (s + N ω_c) fixes Tf from the s³ coefficient and then Ki, Kp, Kd
     one after the other. A triple real pole gives a well-damped response; N = 10 keeps the filter
     pole a decade above the loop so it hardly moves the dominant poles.
+
+    Parameters
+    ----------
+    props : fmu_pendulum.rigid.RigidProperties
+        Mass properties m, I, ℓ, g.
+    theta_ref : float
+        Set point [rad], the linearisation angle.
+    omega_c : float
+        Closed-loop bandwidth ω_c [rad/s].
+    n_filter : float
+        Filter pole at −N ω_c [-].
+
+    Returns
+    -------
+    PIDGains
     """
     if not (omega_c > 0 and n_filter > 0):
         raise ValueError(f"omega_c and n_filter must be > 0, got {omega_c!r}, {n_filter!r}")
-    c = props.mass * props.g * props.l_com * math.cos(theta_ref)
+    c = gravity_stiffness(props, theta_ref)
     inertia = props.inertia
     a3, a2, a1, a0 = np.poly([-omega_c] * 3 + [-n_filter * omega_c])[1:]
     tf = 1.0 / a3
@@ -86,6 +140,20 @@ def bandwidth_from_torque_budget(props, theta0: float, theta_ref: float, u_max: 
     size equals what the torque left over after holding gravity can give, (u_max − m g ℓ)/I.
 
     Faster would only saturate longer; slower wastes the torque the actuator has.
+
+    Parameters
+    ----------
+    props : fmu_pendulum.rigid.RigidProperties
+        Mass properties m, I, ℓ, g.
+    theta0, theta_ref : float
+        Start and set point of the step [rad].
+    u_max : float
+        Torque saturation [N m]; must exceed m g ℓ.
+
+    Returns
+    -------
+    float
+        ω_c [rad/s].
     """
     hold = props.mass * props.g * props.l_com
     if u_max <= hold:
@@ -103,6 +171,19 @@ class PID:
     `update(theta_ref, theta, omega)` is called once per controller sample (every `dt` seconds)
     and returns the torque [N m] to hold until the next sample; omega is unused (the derivative
     comes from the filtered error, as a sensor-only-θ PID would have it).
+
+    Parameters
+    ----------
+    gains : PIDGains
+        The continuous design.
+    dt : float
+        Sample time [s].
+    u_max : float
+        Torque saturation [N m].
+    method : {"zoh", "tustin"}
+        Discretisation of `control.c2d`.
+    tracking_time : float, optional
+        Anti-windup tracking time Tt [s]; default sqrt(Ti·Td) (Åström–Hägglund), at least dt.
     """
 
     def __init__(self, gains: PIDGains, dt: float, u_max: float = math.inf,
@@ -130,13 +211,41 @@ class PID:
         self.reset()
 
     def reset(self):
+        """Zero the controller state (before a new run)."""
         self.x = np.zeros(len(self.B))
 
     def output(self, e: float) -> float:
-        """Unsaturated output v = C x + D e for the error e, without advancing the state."""
+        """Unsaturated output, without advancing the state.
+
+        Parameters
+        ----------
+        e : float
+            Tracking error θ_ref − θ [rad].
+
+        Returns
+        -------
+        float
+            v = C x + D e [N m].
+        """
         return float(self.C @ self.x + self.D * e)
 
     def update(self, theta_ref: float, theta: float, omega: float = 0.0) -> float:
+        """One sample of the controller.
+
+        Parameters
+        ----------
+        theta_ref : float
+            Set point [rad].
+        theta : float
+            Measured angle [rad].
+        omega : float
+            Measured rate [rad/s] (unused).
+
+        Returns
+        -------
+        float
+            Torque Mz [N m] to hold until the next sample, within ±u_max.
+        """
         e = theta_ref - theta
         v = self.output(e)
         u = min(max(v, -self.u_max), self.u_max)

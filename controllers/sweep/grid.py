@@ -140,10 +140,10 @@ class NameTable:
             if not ok(value):
                 raise SpecError(f"{name} must be {desc}, got {raw!r}")
             return value
-        from .plants import _convert
+        from ..cosim.fmi import convert_value
 
         try:
-            return _convert(self.fmu_vars[name], raw)
+            return convert_value(self.fmu_vars[name], raw)
         except (TypeError, ValueError) as exc:
             raise SpecError(f"FMU parameter {name} ({self.fmu_vars[name].type}): {exc}") from None
 

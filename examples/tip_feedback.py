@@ -1,60 +1,63 @@
-"""Flexibility-aware LQR: rigid + one-mode model, tip-deflection estimator, integral action.
+"""The rejected tip-feedback design, archived: LQR on the rigid + one-mode model with a
+tip-deflection estimator and integral action.
 
-Why this design and not a notch or an input shaper: the FEM body has no structural damping (the
-energy-momentum integrator conserves the elastic energy), so whatever the swing excites in the
-first mode rings for ever. A notch on the torque or a ZV shaper on the reference only avoids
-*exciting* the mode, and neither survives the saturated, sampled torque of a fast swing (the
-saturation re-creates the torque steps the notch removed; the shaper shapes the reference, not
-the feedback torque). Feeding back the measured tip deflection adds the damping the body lacks,
-so any residual vibration decays, whatever excited it.
+    python examples/tip_feedback.py --scene soft --controller tipfb --duration 1
 
-Model (the FMU's calculated parameters, `fmu_pendulum.modes.ModalProperties`): the mean-axis
-rotation and the first mode are decoupled,
+runs it in the experiment of `controllers.experiment` (every option of that command applies; the
+designs offered are the experiment's plus ``tipfb``). It was rejected for the flexible link: in
+the FEM loop the measured tip deflection also carries the higher, undamped modes, which the
+non-collocated feedback destabilises (spillover; README, "Flexible-link experiment", where its
+measured run is the last row of the table). The chosen design is the shaped LQR,
+`controllers.design.shaped`.
+
+Why it was tried: the FEM body has no structural damping (the energy-momentum integrator
+conserves the elastic energy), so whatever the swing excites in the first mode rings for ever.
+Feeding back the measured tip deflection adds the damping the body lacks, so on the one-mode
+model any residual vibration decays, whatever excited it.
+
+Model (the FMU's calculated parameters f1 and tip_compliance): the mean-axis rotation and the
+first mode are decoupled,
 
     I θ'' = Mz − m g ℓ sin θ,      δ'' + Ω₁² δ = Ω₁² κ Mz,      Ω₁ = 2π f1,
 
 with δ the tip deflection [m] and κ the tip compliance [m/(N m)]. Linearised about θ_ref and
-discretised with `control.c2d` (zero-order hold), augmented by the summed error z, the state is
+discretised with zero-order hold, augmented by the summed error z
+(`controllers.design.discrete.discretize_with_integral`), the state is
 x = (θ − θ_ref [rad], ω [rad/s], δ [m], δ' [m/s], z [rad s]); `control.dlqr` gives u = u_ff − K x.
 
 θ and ω are measured (FMU outputs); (δ, δ') come from a steady-state Kalman filter (`control.dlqe`)
 on the mode driven by the applied torque, measuring δ_meas = δ + d with a constant bias d: the
 quasi-static deflection that gravity and the hinge load give and the one-mode model does not (it
-is not fed back). Bryson weights as in `controllers.lqr`, plus δ_max = vib_fraction·|κ|·u_margin
-(a tenth of the quasi-static tip deflection the torque budget can make) and δ'_max = Ω₁ δ_max.
+is not fed back). Bryson weights as in `controllers.design.lqr`, plus δ_max = vib_fraction·|κ|·
+u_margin and δ'_max = Ω₁ δ_max.
 """
 from __future__ import annotations
 
 import math
+import os
+import sys
+from pathlib import Path
 
 import control
 import numpy as np
 
-from .lqr import LQR, bryson_weights
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout's controllers
+from controllers.design.defaults import DESIGNS, Design, has_mode  # noqa: E402
+from controllers.design.discrete import discretize_with_integral, gravity_stiffness  # noqa: E402
+from controllers.design.lqr import LQR, bryson_weights  # noqa: E402
 
 
 def rigid_mode_model(props, f1: float, kappa: float, theta_ref: float) -> control.StateSpace:
     """Continuous rigid + one-mode model about θ_ref: state (δθ, ω, δ, δ'), input δMz [N m],
     outputs (δθ, ω, δ)."""
     w2 = (2.0 * math.pi * f1) ** 2
-    stiffness = props.mass * props.g * props.l_com * math.cos(theta_ref)
+    stiffness = gravity_stiffness(props, theta_ref)
     a = np.zeros((4, 4))
     a[0, 1], a[1, 0], a[2, 3], a[3, 2] = 1.0, -stiffness / props.inertia, 1.0, -w2
     b = np.array([[0.0], [1.0 / props.inertia], [0.0], [w2 * kappa]])
     c = np.zeros((3, 4))
     c[0, 0] = c[1, 1] = c[2, 2] = 1.0
     return control.ss(a, b, c, np.zeros((3, 1)))
-
-
-def augmented_flex_model(props, f1, kappa, theta_ref, dt):
-    """(A, B) of the c2d rigid + one-mode model augmented by z, state (δθ, ω, δ, δ', z)."""
-    sysd = control.c2d(rigid_mode_model(props, f1, kappa, theta_ref), dt, method="zoh")
-    a = np.zeros((5, 5))
-    a[:4, :4] = sysd.A
-    a[4, 0], a[4, 4] = dt, 1.0
-    b = np.zeros((5, 1))
-    b[:4, 0] = np.asarray(sysd.B)[:, 0]
-    return a, b
 
 
 def flex_weights(props, f1, kappa, theta0, theta_ref, u_max, settle_time, band,
@@ -93,12 +96,13 @@ def mode_estimator(a_mode, b_mode, kappa, u_max, noise_fraction=1e-3, bias_fract
     return a_e, b_e, c_e, m
 
 
-class FlexLQR(LQR):
+class TipFeedbackLQR(LQR):
     """Gravity feed-forward + LQR on (θ, ω, δ̂, δ̂', z) with the tip-deflection estimator.
 
     props: rigid mass properties; f1 [Hz] and kappa [m/(N m)]: the FMU's `f1`, `tip_compliance`;
-    theta_ref [rad], dt [s], u_max [N m], settle_time [s], band_fraction: as `controllers.lqr.LQR`.
-    `update(theta_ref, theta, omega, tip_deflection=δ [m])` once per sample.
+    theta_ref [rad], dt [s], u_max [N m], settle_time [s], band_fraction: as
+    `controllers.design.lqr.LQR`. `update(theta_ref, theta, omega, tip_deflection=δ [m])` once
+    per sample.
     """
 
     measurements = ("tip_deflection",)
@@ -119,14 +123,12 @@ class FlexLQR(LQR):
                          theta0=theta0, settle_time=settle_time, band_fraction=band_fraction)
         self.rigid_K = self.K  # the rigid LQR of the same weights (for comparison only)
         self.Q = Q
-        self.A, self.B = augmented_flex_model(props, f1, kappa, theta_ref, self.dt)
-        K, _, poles = control.dlqr(self.A, self.B, self.Q, self.R)
-        self.K = np.asarray(K)[0]
-        self.closed_loop_poles = poles
+        self.A, self.B = discretize_with_integral(rigid_mode_model(props, f1, kappa, theta_ref),
+                                                  self.dt)
         self.A_e, self.B_e, self.C_e, self.M = mode_estimator(
             self.A[2:4, 2:4], self.B[2:4, 0], kappa, u_max)
         self.estimator_poles = np.linalg.eigvals(self.A_e - self.A_e @ self.M @ self.C_e)
-        self.reset()
+        self.solve()
 
     def reset(self):
         self.z = 0.0
@@ -139,60 +141,53 @@ class FlexLQR(LQR):
         x = np.array([err, omega, xe[0], xe[1], self.z])
         v = self.feed_forward(theta_ref) - float(self.K @ x)
         u = min(max(v, -self.u_max), self.u_max)
-        dz = self.dt * err
-        pushes = -self.K[4] * dz
-        if abs(err) <= self.band and (u == v or (v > u and pushes < 0) or (v < u and pushes > 0)):
-            self.z += dz
+        self.integrate(err, u, v, self.K[4])
         # the mode is driven by the torque actually applied, δMz = u − (the equilibrium torque)
         self.x_pred = self.A_e @ xe + self.B_e[:, 0] * (u - self.feed_forward(theta_ref))
         return u
 
-
-def loop_at_input(ctrl) -> control.StateSpace:
-    """Loop transfer L(z) broken at the plant input, on the design's rigid + one-mode model for
-    FlexLQR (estimator included) or on the rigid model for LQR: u_in → K x (negative feedback)."""
-    a, b, k, dt = ctrl.A, ctrl.B, ctrl.K, ctrl.dt
-    if not isinstance(ctrl, FlexLQR):
-        return control.ss(a, b, k.reshape(1, -1), 0.0, dt)
-    # plant + integrator s = (δθ, ω, δ, δ', z), estimator a-priori state x̂⁻ (δ, δ', d)
-    m, c_e = ctrl.M[:, 0], ctrl.C_e[0]
-    # current estimate x̂ = (I − M C_e) x̂⁻ + M δ (the linear model has no bias: δ_meas = δ)
-    proj = np.eye(3) - np.outer(m, c_e)
-    sel = np.zeros((3, 5))
-    sel[:, 2] = m
-    f = np.zeros((8, 8))
-    f[:5, :5] = a
-    f[5:, :5] = ctrl.A_e @ sel
-    f[5:, 5:] = ctrl.A_e @ proj
-    g = np.concatenate([b[:, 0], ctrl.B_e[:, 0]]).reshape(-1, 1)
-    # K x with x = (δθ, ω, x̂_δ, x̂_δ', z)
-    h = np.zeros((1, 8))
-    h[0, [0, 1, 4]] = k[[0, 1, 4]]
-    h[0, :5] += k[2] * sel[0] + k[3] * sel[1]
-    h[0, 5:] = k[2] * proj[0] + k[3] * proj[1]
-    return control.ss(f, g, h, 0.0, dt)
+    def loop_at_input(self) -> control.StateSpace:
+        """Loop transfer L(z) broken at the plant input, on the design's rigid + one-mode model,
+        estimator included: u_in → K x (negative feedback)."""
+        a, b, k, dt = self.A, self.B, self.K, self.dt
+        # plant + integrator s = (δθ, ω, δ, δ', z), estimator a-priori state x̂⁻ (δ, δ', d)
+        m, c_e = self.M[:, 0], self.C_e[0]
+        # current estimate x̂ = (I − M C_e) x̂⁻ + M δ (the linear model has no bias: δ_meas = δ)
+        proj = np.eye(3) - np.outer(m, c_e)
+        sel = np.zeros((3, 5))
+        sel[:, 2] = m
+        f = np.zeros((8, 8))
+        f[:5, :5] = a
+        f[5:, :5] = self.A_e @ sel
+        f[5:, 5:] = self.A_e @ proj
+        g = np.concatenate([b[:, 0], self.B_e[:, 0]]).reshape(-1, 1)
+        # K x with x = (δθ, ω, x̂_δ, x̂_δ', z)
+        h = np.zeros((1, 8))
+        h[0, [0, 1, 4]] = k[[0, 1, 4]]
+        h[0, :5] += k[2] * sel[0] + k[3] * sel[1]
+        h[0, 5:] = k[2] * proj[0] + k[3] * proj[1]
+        return control.ss(f, g, h, 0.0, dt)
 
 
-def margins(ctrl, n: int = 20_000) -> dict:
-    """Margins of the discrete loop L = `loop_at_input(ctrl)` on a dense grid of n frequencies,
-    logarithmic from 1e-3 rad/s to Nyquist (python-control's frequency response).
+def _tip_feedback(props, theta0, theta_ref, dt, u_max, settle_time, modal):
+    if not has_mode(modal):
+        ctrl, info = DESIGNS["lqr"].build(props, theta0, theta_ref, dt, u_max, settle_time, modal)
+        info["no_mode"] = 1.0
+        return ctrl, info
+    ctrl = TipFeedbackLQR(props, modal[0], modal[1], theta_ref, dt, u_max, theta0=theta0,
+                          settle_time=settle_time)
+    return ctrl, {"f1": ctrl.f1, "kappa": ctrl.kappa, **{f"K{i}": k for i, k in enumerate(ctrl.K)},
+                  "band": ctrl.band}
 
-    The loops have a double integrator and the integral action, so they are conditionally
-    stable (the phase is near -180 deg below crossover) and the classic margins depend on which
-    crossing one picks; `control.stability_margins` returned crossings that changed with the 7th
-    digit of the mass here. Reported: stability_margin min |1 + L| [-] (the distance of the
-    Nyquist curve to -1, robust), phase_margin_deg the smallest 180 − |∠L| over the gain
-    crossovers |L| = 1 [deg], gain_margin_db the upper gain margin 20 log10(1/|L|) at the phase
-    crossovers with |L| < 1 [dB] (inf if there is none).
-    """
-    loop = loop_at_input(ctrl)
-    w = np.logspace(-3, math.log10(math.pi / loop.dt), n)
-    resp = np.asarray(loop(np.exp(1j * w * loop.dt))).reshape(-1)
-    mag, ang = np.abs(resp), np.angle(resp)
-    cross_g = np.nonzero(np.diff(np.sign(mag - 1.0)))[0]
-    pm = [180.0 - abs(math.degrees(ang[i])) for i in cross_g]
-    cross_p = np.nonzero((np.diff(np.sign(resp.imag)) != 0) & (resp.real[:-1] < 0))[0]
-    gm = [-20.0 * math.log10(mag[i]) for i in cross_p if mag[i] < 1.0]
-    return {"gain_margin_db": min(gm) if gm else math.inf,
-            "phase_margin_deg": min(pm) if pm else math.inf,
-            "stability_margin": float(np.abs(1.0 + resp).min())}
+
+TIP_FEEDBACK = Design("tipfb", "LQR with tip-deflection feedback (rejected: unstable on the soft "
+                      "FEM, spillover)", _tip_feedback, modal=True)
+
+
+if __name__ == "__main__":
+    from controllers.experiment.cli import main
+
+    status = main(designs={**DESIGNS, TIP_FEEDBACK.name: TIP_FEEDBACK})
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)  # as python -m controllers.experiment: no interpreter teardown

@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from .sweep_run import COMPLETED, EXTRA, METRICS
+from .run import COMPLETED, EXTRA, METRICS
 
 STATUS_COLUMNS = ("status", "message", "attempts", "worker", "wall_time", "cpu_time",
                   "instantiations")

@@ -11,14 +11,13 @@ Both have the same interface, so one master loop runs either:
 
 `FMUPlant` does not import `fmu_pendulum` unless it must compute the mass properties itself, so a
 master process runs the FMU's packaged copy of the model, as any other importer would.
+`RigidPlant` imports `fmu_pendulum.rigid` for the ODE.
 """
 from __future__ import annotations
 
-import atexit
-import functools
 import math
-import shutil
-from ctypes import byref
+
+from .fmi import FMI2_ERROR, convert_value, extracted_copy, fmi_callbacks
 
 FMU_NAME_THETA, FMU_NAME_OMEGA, FMU_NAME_TORQUE = "theta", "omega", "Mz"
 # names of the mass properties if the FMU exposes them (calculated parameters or outputs)
@@ -27,15 +26,21 @@ FMU_MASS_NAMES = ("mass", "inertia", "l_com")
 # outputs that are identically zero for a rigid body (RigidPlant.extra_outputs)
 RIGID_ZERO_OUTPUTS = ("tip_deflection", "root_strain")
 
-FMI2_ERROR = 3  # fmi2Status: OK 0, Warning 1, Discard 2, Error 3, Fatal 4
-
 
 class PlantStepError(RuntimeError):
     """A plant refused a communication step (FMU status not OK, or the model raised)."""
 
 
 class RigidPlant:
-    """The rigid ODE I θ'' = Mz − m g ℓ sin θ (fmu_pendulum.rigid) behind the plant interface."""
+    """The rigid ODE I θ'' = Mz − m g ℓ sin θ (fmu_pendulum.rigid) behind the plant interface.
+
+    Parameters
+    ----------
+    props : fmu_pendulum.rigid.RigidProperties
+        Mass properties m, I, ℓ, g.
+    theta0, omega0 : float
+        Initial angle [rad] and rate [rad/s].
+    """
 
     def __init__(self, props, theta0: float = 0.0, omega0: float = 0.0):
         from fmu_pendulum.rigid import RigidPendulum
@@ -46,13 +51,26 @@ class RigidPlant:
                             f"l={props.l_com:.6g} m, g={props.g:.6g} m/s^2)")
 
     def initialize(self, t0: float = 0.0):
+        """Start the clock at t0 [s] (once; later calls do nothing)."""
         if self.model.t == 0.0:
             self.model.t = float(t0)
 
     def outputs(self):
+        """(θ [rad], ω [rad/s]) now."""
         return self.model.theta, self.model.omega
 
     def step(self, Mz: float, t: float, h: float):
+        """Hold the torque over one communication step.
+
+        Parameters
+        ----------
+        Mz : float
+            Torque [N m].
+        t : float
+            Start of the step [s]; must be the plant's time.
+        h : float
+            Step [s].
+        """
         if not math.isclose(t, self.model.t, rel_tol=0.0, abs_tol=1e-9 * max(1.0, abs(t))):
             raise PlantStepError(f"communication point {t!r} does not match plant time "
                                  f"{self.model.t!r}")
@@ -63,38 +81,29 @@ class RigidPlant:
         self.model.t = t + h  # no drift of the plant clock against the master's grid
 
     def rigid_properties(self):
+        """The mass properties the plant was made with (`fmu_pendulum.rigid.RigidProperties`)."""
         return self.props
 
     def extra_outputs(self, names):
-        """The elastic outputs of a rigid body: 0 for tip_deflection and root_strain."""
+        """The elastic outputs of a rigid body.
+
+        Parameters
+        ----------
+        names : iterable of str
+            Among `RIGID_ZERO_OUTPUTS`.
+
+        Returns
+        -------
+        list of float
+            0.0 for each name.
+        """
         unknown = set(names) - set(RIGID_ZERO_OUTPUTS)
         if unknown:
             raise ValueError(f"the rigid plant has no output {sorted(unknown)}")
         return [0.0 for _ in names]
 
     def close(self):
-        pass
-
-
-def fmi_callbacks(log: list):
-    """fmi2CallbackFunctions whose logger appends (status, category, message) to `log`, with
-    fmpy's allocator and its C proxy that formats the printf-style message as a C host would.
-    Keep the returned object referenced for the lifetime of the instance."""
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-    from fmpy.logging import addLoggerProxy
-
-    def logger(component, instance_name, status, category, message):
-        log.append((int(status), (category or b"").decode("utf-8", "replace"),
-                    (message or b"").decode("utf-8", "replace")))
-
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(logger)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(cb))
-    return cb
+        """Nothing to release."""
 
 
 class FMUPlant:
@@ -110,6 +119,17 @@ class FMUPlant:
     All instances of one .fmu share one extracted copy (kept until the process exits): the FMU's
     Python modules are imported once per process from the first copy, so deleting it while the
     process lives would break any import the model does later.
+
+    Parameters
+    ----------
+    fmu_path : str or path
+        The .fmu file.
+    parameters : dict, optional
+        name -> value of FMU parameters.
+    instance_name : str
+        fmi2Instantiate's instance name.
+    logging_on : bool
+        fmi2Instantiate's loggingOn.
     """
 
     def __init__(self, fmu_path, parameters: dict | None = None, instance_name: str = "pendulum",
@@ -130,10 +150,10 @@ class FMUPlant:
             if name not in settable:
                 raise ValueError(f"FMU {self.md.modelName} has no parameter {name!r}; "
                                  f"parameters are: {', '.join(settable)}")
-            self.parameters[name] = _convert(self.variables[name], value)
+            self.parameters[name] = convert_value(self.variables[name], value)
         self.instance_name, self.logging_on = instance_name, logging_on
         self.log: list[tuple[int, str, str]] = []
-        self._unzipdir = _extracted(self.fmu_path)
+        self._unzipdir = extracted_copy(self.fmu_path)
         self._fmu = None
         self._initialized = False
         self._vr = {n: self.variables[n].valueReference
@@ -142,9 +162,6 @@ class FMUPlant:
         self.description = f"FMU {self.md.modelName} ({shown or 'default parameters'})"
 
     # -- lifecycle -----------------------------------------------------------------------------
-    def _callbacks(self):
-        return fmi_callbacks(self.log)
-
     def _setup_and_initialize(self, t0: float):
         """setupExperiment, the parameters in initialization mode, exitInitializationMode."""
         self._fmu.setupExperiment(startTime=float(t0))
@@ -154,13 +171,25 @@ class FMUPlant:
         self._fmu.exitInitializationMode()
 
     def initialize(self, t0: float = 0.0):
+        """Instantiate, set the parameters and leave initialization mode (once).
+
+        Parameters
+        ----------
+        t0 : float
+            Start time [s] of the experiment.
+
+        Raises
+        ------
+        PlantStepError
+            The FMU refused to initialize (the log's messages are quoted).
+        """
         if self._initialized:
             return
         if self._unzipdir is None:
             raise RuntimeError("this FMU plant was closed; make a new one")
         from fmpy.fmi2 import FMU2Slave
 
-        self._cb = self._callbacks()  # referenced for the lifetime of the instance
+        self._cb = fmi_callbacks(self.log)  # referenced for the lifetime of the instance
         self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
                               modelIdentifier=self.md.coSimulation.modelIdentifier,
                               instanceName=self.instance_name)
@@ -169,10 +198,16 @@ class FMUPlant:
             self._setup_and_initialize(t0)
         except Exception as exc:
             self.close()
-            raise PlantStepError(f"FMU initialization failed: {exc}{self._log_tail()}") from exc
+            raise self._initialization_error(exc) from exc
         self._initialized = True
-        # pythonfmu ignores the return of exit_initialization_mode, so a model that could not be
-        # built shows only as an Error in the log (and a refused first step): fail here instead
+        self._check_initialization_log()
+
+    def _initialization_error(self, exc: Exception) -> PlantStepError:
+        return PlantStepError(f"FMU initialization failed: {exc}{self._log_tail()}")
+
+    def _check_initialization_log(self):
+        """pythonfmu ignores the return of exit_initialization_mode, so a model that could not be
+        built shows only as an Error in the log (and a refused first step): fail here instead."""
         errors = [m for status, _, m in self.log if status >= FMI2_ERROR]
         if errors:
             self.close()
@@ -193,6 +228,7 @@ class FMUPlant:
             raise ValueError(f"cannot set {name} of type {var.type}")
 
     def close(self):
+        """Terminate and free the instance (idempotent); the plant cannot be used again."""
         fmu, self._fmu = self._fmu, None
         if fmu is not None:
             if self._initialized:
@@ -215,25 +251,70 @@ class FMUPlant:
 
     # -- stepping --------------------------------------------------------------------------------
     def outputs(self):
+        """(θ [rad], ω [rad/s]) now."""
         th, om = self._fmu.getReal([self._vr[FMU_NAME_THETA], self._vr[FMU_NAME_OMEGA]])
         return th, om
 
     def get_real(self, names):
-        """Values of the named Real variables (e.g. extra outputs like energy)."""
+        """Values of Real variables.
+
+        Parameters
+        ----------
+        names : list of str
+            Variable names (e.g. energy).
+
+        Returns
+        -------
+        list of float
+        """
         return self._fmu.getReal([self.variables[n].valueReference for n in names])
 
     def extra_outputs(self, names):
-        """Values of further outputs (e.g. tip_deflection, root_strain), as for the master."""
+        """Values of further outputs, as the master records them.
+
+        Parameters
+        ----------
+        names : iterable of str
+            Output names (e.g. tip_deflection [m], root_strain [-]).
+
+        Returns
+        -------
+        list of float
+        """
         return self.get_real(list(names))
 
     def modal_properties(self):
-        """(f1 [Hz], tip_compliance κ [m/(N m)]) of the FMU's body (rigid fidelity: inf, 0)."""
+        """The first elastic mode of the FMU's body.
+
+        Returns
+        -------
+        f1 : float
+            First elastic frequency [Hz] (inf at rigid fidelity).
+        kappa : float
+            Tip compliance κ [m/(N m)] (0 at rigid fidelity).
+        """
         if not self._initialized:
             raise RuntimeError("initialize the FMU before reading its modal properties")
         f1, kappa = self.get_real(["f1", "tip_compliance"])
         return f1, kappa
 
     def step(self, Mz: float, t: float, h: float):
+        """Set the torque and do one communication step.
+
+        Parameters
+        ----------
+        Mz : float
+            Torque [N m], held over the step.
+        t : float
+            Current communication point [s].
+        h : float
+            Communication step [s].
+
+        Raises
+        ------
+        PlantStepError
+            The FMU did not return OK (the log's messages are quoted).
+        """
         from fmpy.fmi1 import FMICallException
 
         n_log = len(self.log)
@@ -250,14 +331,32 @@ class FMUPlant:
 
     # -- model data ------------------------------------------------------------------------------
     def parameter_value(self, name):
-        """The value the FMU runs with: the override if given, else the modelDescription start."""
+        """The value a parameter runs with.
+
+        Parameters
+        ----------
+        name : str
+            An FMU parameter.
+
+        Returns
+        -------
+        float, int, bool or str
+            The override if given, else the modelDescription's start value.
+        """
         if name in self.parameters:
             return self.parameters[name]
-        return _convert(self.variables[name], self.variables[name].start)
+        return convert_value(self.variables[name], self.variables[name].start)
 
     def rigid_properties(self):
-        """m, I, ℓ of the FMU's mesh: read from the FMU if it exposes them, else integrated over
-        the mesh built from the same parameters (fmu_pendulum.rigid.RigidProperties.from_mesh)."""
+        """m, I, ℓ of the FMU's mesh and the effective g.
+
+        Read from the FMU if it exposes them, else integrated over the mesh built from the same
+        parameters (fmu_pendulum.rigid.RigidProperties.from_mesh).
+
+        Returns
+        -------
+        fmu_pendulum.rigid.RigidProperties
+        """
         # after initialization the FMU has imported its packaged fmu_pendulum; importing it only
         # now means this process uses that same copy rather than shadowing it with another
         if not self._initialized:
@@ -273,7 +372,13 @@ class FMUPlant:
         return RigidProperties.from_mesh(make_mesh(params), params)
 
     def pendulum_params(self):
-        """fmu_pendulum.params.PendulumParams with the FMU's geometry/material/switch values."""
+        """The FMU's geometry, material and switch values.
+
+        Returns
+        -------
+        fmu_pendulum.params.PendulumParams
+            Validated.
+        """
         from dataclasses import fields
 
         from fmu_pendulum.params import PendulumParams
@@ -285,41 +390,6 @@ class FMUPlant:
         return PendulumParams(**kwargs).validate()
 
     def initial_state(self):
-        """(θ0, ω0) the FMU starts from."""
+        """(θ0 [rad], ω0 [rad/s]) the FMU starts from."""
         return tuple(float(self.parameter_value(n)) if n in self.variables else 0.0
                      for n in ("theta0", "omega0"))
-
-
-@functools.lru_cache(maxsize=None)
-def _extracted(fmu_path: str) -> str:
-    from fmpy import extract
-
-    folder = extract(fmu_path)
-    atexit.register(shutil.rmtree, folder, ignore_errors=True)
-    return folder
-
-
-def _convert(var, value):
-    """value (number, bool or string) as the Python type of the FMU variable."""
-    if var.type == "Real":
-        return float(value)
-    if var.type in ("Integer", "Enumeration"):
-        if isinstance(value, str):
-            value = float(value)
-        if int(value) != value:
-            raise ValueError(f"parameter {var.name} must be an integer, got {value!r}")
-        return int(value)
-    if var.type == "Boolean":
-        return _as_bool(value)
-    return str(value)
-
-
-def _as_bool(value) -> bool:
-    if isinstance(value, str):
-        v = value.strip().lower()
-        if v in ("true", "1", "yes", "on"):
-            return True
-        if v in ("false", "0", "no", "off"):
-            return False
-        raise ValueError(f"not a Boolean: {value!r}")
-    return bool(value)

@@ -1,5 +1,6 @@
-"""The flexibility-aware design (controllers/flex.py) against closed forms and an independent
-computation, the tip metrics, and the scene configuration of the experiment's CLI."""
+"""The shaped LQR (controllers/design/shaped.py) against closed forms and an independent
+computation, the tip metrics, the table, the master's extra outputs, and the scene configuration
+of the experiment's CLI."""
 import math
 
 import control
@@ -7,116 +8,60 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from controllers.experiment import build_parser, config_from_args, make_controller
-from controllers.flex import FlexLQR, loop_at_input, margins, rigid_mode_model
-from controllers.flexrun import tip_metrics
-from controllers.lqr import LQR
-from controllers.metrics import format_table
+from controllers.design.defaults import make_controller
+from controllers.design.discrete import linearized_model
+from controllers.design.lqr import LQR
+from controllers.design.margins import margins
+from controllers.design.shaped import ShapedLQR, moving_average_taps, shaped_model, shaper_response
+from controllers.experiment.cli import build_parser, config_from_args
+from controllers.experiment.flexible import tip_metrics
+from controllers.experiment.metrics import format_table
 from fmu_pendulum.rigid import RigidProperties
 
 # the soft scene's body as the FMU reports it at maxh 0.06 (gravity off)
 PROPS = RigidProperties(1.084298, 0.04422694, 0.1816510, 0.0)
 F1, KAPPA, REF, H, UMAX = 20.684, -1.1316e-4, 0.2, 0.0025, 1.0
-BIAS = 1e-4  # [m]
 
 
-@pytest.fixture(scope="module")
-def flex():
-    return FlexLQR(PROPS, F1, KAPPA, REF, H, UMAX, settle_time=0.5)
-
-
-def test_model_has_the_mode_and_the_tip_compliance():
-    sys = rigid_mode_model(PROPS, F1, KAPPA, REF)
-    w1 = 2 * math.pi * F1
-    poles = np.sort(np.abs(np.linalg.eigvals(sys.A)))
-    assert poles[:2] == pytest.approx([0.0, 0.0], abs=1e-12)  # the rigid double integrator
-    assert poles[2:] == pytest.approx([w1, w1], rel=1e-12)
-    # quasi-static tip deflection per torque: δ/Mz at s = 0 of the mode alone is κ
-    mode = control.ss(sys.A[2:, 2:], sys.B[2:], [[1.0, 0.0]], 0.0)
-    assert control.dcgain(mode) == pytest.approx(KAPPA, rel=1e-12)
-
-
-def test_gains_are_dlqr_of_the_zoh_model(flex):
-    # independent: ZOH by the matrix exponential of [[A, B], [0, 0]] and the Riccati solution
-    # of scipy, against python-control's c2d + dlqr inside FlexLQR
-    sys = rigid_mode_model(PROPS, F1, KAPPA, REF)
-    n = 4
-    blk = np.zeros((n + 1, n + 1))
-    blk[:n, :n], blk[:n, n:] = sys.A, sys.B
-    e = scipy.linalg.expm(blk * H)
-    a = np.zeros((5, 5))
-    a[:4, :4], a[4, 0], a[4, 4] = e[:n, :n], H, 1.0
-    b = np.zeros((5, 1))
-    b[:4] = e[:n, n:]
-    np.testing.assert_allclose(flex.A, a, rtol=1e-10, atol=1e-14)
-    p = scipy.linalg.solve_discrete_are(a, b, flex.Q, flex.R)
-    k = np.linalg.solve(flex.R + b.T @ p @ b, b.T @ p @ a)[0]
-    np.testing.assert_allclose(flex.K, k, rtol=1e-6)
-    assert np.all(np.abs(flex.closed_loop_poles) < 1)
-    assert np.all(np.abs(flex.estimator_poles) < 1)
-
-
-def test_mode_is_damped_and_rigid_poles_match_the_rigid_lqr(flex):
-    rigid = LQR(PROPS, REF, H, UMAX, settle_time=0.5)
-    s = np.log(flex.closed_loop_poles) / H
-    zeta = -s.real / np.abs(s)
-    mode = np.abs(np.abs(s) - 2 * math.pi * F1) < 0.1 * 2 * math.pi * F1
-    # the mode gets damping (the FEM body has none); the rigid motion keeps its speed: the
-    # slowest poles within 5 % of the rigid LQR's (17.2 rad/s measured, 16.8 here)
-    assert mode.sum() == 2 and zeta[mode].min() > 0.05
-    slow = np.sort(np.abs(s))[:2]
-    s_r = np.sort(np.abs(np.log(rigid.closed_loop_poles) / H))[:2]
-    np.testing.assert_allclose(slow, s_r, rtol=0.05)
-
-
-def test_loop_closes_to_the_separation_principle_poles(flex):
-    for ctrl, expected in ((flex, np.concatenate([flex.closed_loop_poles,
-                                                  flex.estimator_poles])),
-                           (LQR(PROPS, REF, H, UMAX, settle_time=0.5), None)):
-        loop = loop_at_input(ctrl)
-        cl = np.linalg.eigvals(loop.A - loop.B @ loop.C)
-        expected = ctrl.closed_loop_poles if expected is None else expected
-        np.testing.assert_allclose(np.sort_complex(cl), np.sort_complex(expected), atol=1e-9)
-        m = margins(ctrl)
-        assert m["phase_margin_deg"] > 30  # measured 66.6 (flex), 66.9 (rigid LQR)
+def one_mode_model():
+    """The rigid model about REF plus the first mode δ'' + Ω₁² δ = Ω₁² κ Mz (the soft body's),
+    continuous, state (δθ, ω, δ, δ'), input δMz, outputs (δθ, ω, δ)."""
+    w2 = (2 * math.pi * F1) ** 2
+    rigid = linearized_model(PROPS, REF)
+    a = np.zeros((4, 4))
+    a[:2, :2] = rigid.A
+    a[2, 3], a[3, 2] = 1.0, -w2
+    b = np.zeros((4, 1))
+    b[:2] = rigid.B
+    b[3, 0] = w2 * KAPPA
+    return control.ss(a, b, np.eye(4)[:3], np.zeros((3, 1)))
 
 
 def simulate_one_mode(ctrl, n=1200):
-    """The design model itself (c2d rigid + one mode) in closed loop with saturation."""
-    sysd = control.c2d(rigid_mode_model(PROPS, F1, KAPPA, REF), H)
+    """The c2d one-mode model in closed loop with `ctrl`, with saturation: (tip, θ − REF)."""
+    sysd = control.c2d(one_mode_model(), H)
     a, b = np.asarray(sysd.A), np.asarray(sysd.B)[:, 0]
     x, tips, errs = np.zeros(4), [], []
     for _ in range(n):
-        kw = {"tip_deflection": x[2] + BIAS} if isinstance(ctrl, FlexLQR) else {}
-        x_abs = x[0]  # θ from 0: the model's δθ is θ itself (θ0 = 0)
-        u = ctrl.update(REF, x_abs, x[1], **kw)
+        u = ctrl.update(REF, x[0], x[1])  # θ from 0: the model's δθ is θ itself (θ0 = 0)
         assert abs(u) <= UMAX
         tips.append(x[2])
-        errs.append(x_abs - REF)
+        errs.append(x[0] - REF)
         x = a @ x + b * u
     return np.array(tips), np.array(errs)
 
 
-def test_flex_design_removes_the_residual_on_its_model(flex):
-    # a constant offset of the measured δ (BIAS, the size of the deflections) is the estimator's
-    # bias state and must leave no vibration and no steady-state error
-    flex.reset()
-    tips, errs = simulate_one_mode(flex)
-    rigid_tips, rigid_errs = simulate_one_mode(LQR(PROPS, REF, H, UMAX, settle_time=0.5))
-    last = slice(-400, None)  # the last second
-    res = np.ptp(tips[last])
-    res_rigid = np.ptp(rigid_tips[last])
-    print(f"residual ptp: flex {res:.2e}, rigid {res_rigid:.2e} m")
-    # measured: rigid 1.25e-4 m (undamped, rings for ever), flex < 1e-12 m
-    assert res_rigid > 5e-5 and res < 1e-3 * res_rigid
-    assert abs(errs[-1]) < 1e-9 and abs(rigid_errs[-1]) < 1e-9
-
-
-def test_flex_without_a_mode_falls_back_to_the_rigid_lqr():
-    ctrl, info = make_controller("flex", PROPS, 0.0, REF, H, UMAX, 0.5, modal=(math.inf, 0.0))
+def test_shaped_without_a_mode_falls_back_to_the_rigid_lqr():
+    ctrl, info = make_controller("shaped", PROPS, 0.0, REF, H, UMAX, 0.5, modal=(math.inf, 0.0))
     assert type(ctrl) is LQR and info["no_mode"] == 1.0
-    with pytest.raises(ValueError, match="no elastic mode"):
-        FlexLQR(PROPS, math.inf, 0.0, REF, H, UMAX)
+    with pytest.raises(ValueError, match="unknown controller 'flex'"):
+        make_controller("flex", PROPS, 0.0, REF, H, UMAX)
+
+
+def test_lqr_margins_on_the_rigid_model():
+    m = margins(LQR(PROPS, REF, H, UMAX, settle_time=0.5))
+    # measured PM 66.9 deg, min |1 + L| 0.927 (the README's table)
+    assert m["phase_margin_deg"] > 30 and m["stability_margin"] > 0.8
 
 
 def test_tip_metrics_of_a_sinusoid():
@@ -155,18 +100,17 @@ def test_no_scene_is_todays_experiment():
 
 def test_soft_scene_and_overrides():
     cfg = parse("--scene", "soft")
-    assert cfg.flexible and cfg.controllers == ("lqr", "flex")
+    assert cfg.flexible and cfg.controllers == ("lqr", "shaped")
     assert cfg.fmu_params["E"] == 1e8 and cfg.fmu_params["gravity"] is False
     assert (cfg.setpoint, cfg.duration, cfg.h, cfg.u_max) == (0.2, 3.0, 0.0025, 1.0)
     cfg = parse("--scene", "soft", "--param", "E=2e8", "--maxh", "0.04", "--u-max", "2",
                 "--dt", "0.005", "--controller", "all", "--fidelity", "rigid")
     assert cfg.fmu_params["E"] == "2e8" and cfg.fmu_params["maxh"] == 0.04
     assert cfg.fmu_params["fidelity"] == "rigid"
-    assert (cfg.u_max, cfg.h, cfg.controllers) == (2.0, 0.005, ("pid", "lqr", "flex", "tipfb"))
+    assert (cfg.u_max, cfg.h, cfg.controllers) == (2.0, 0.005, ("pid", "lqr", "shaped"))
 
 
-# -- the moving-average input shaper (controllers/shaper.py), the scene's flex design ---------
-from controllers.shaper import ShapedLQR, moving_average_taps, shaped_model, shaper_response  # noqa: E402
+# -- the moving-average input shaper, the soft scene's flexibility-aware design -----------------
 
 
 def test_taps_closed_form_for_a_whole_number_of_samples():
@@ -206,7 +150,7 @@ def test_shaped_lqr_is_dlqr_of_the_shaped_model():
     rng = np.random.default_rng(1)
     u = rng.normal(size=60)
     x = np.zeros(len(a))
-    sysd = control.c2d(rigid_mode_model(PROPS, F1, KAPPA, REF), H)
+    sysd = control.c2d(one_mode_model(), H)
     ad, bd = np.asarray(sysd.A)[:2, :2], np.asarray(sysd.B)[:2, 0]
     xp = np.zeros(2)
     filtered = np.convolve(u, ctrl.taps)[:len(u)]
@@ -230,16 +174,31 @@ def test_shaped_lqr_removes_the_residual_on_the_one_mode_model():
     assert m["stability_margin"] > 0.8 and m["phase_margin_deg"] > 45
 
 
-def test_master_records_extra_outputs_and_feeds_the_measurements():
-    from controllers.master import record_dtype, run_closed_loop
-    from controllers.plants import RigidPlant
+class MeasuresTip:
+    """A controller that asks the master for the tip deflection and remembers what it got."""
 
-    ctrl = FlexLQR(PROPS, F1, KAPPA, REF, H, UMAX, settle_time=0.5)
+    measurements = ("tip_deflection",)
+    dt = H
+
+    def __init__(self):
+        self.seen = []
+
+    def update(self, theta_ref, theta, omega, tip_deflection):
+        self.seen.append(tip_deflection)
+        return 0.1
+
+
+def test_master_records_extra_outputs_and_feeds_the_measurements():
+    from controllers.cosim.master import record_dtype, run_closed_loop
+    from controllers.cosim.plants import RigidPlant
+
+    ctrl = MeasuresTip()
     with pytest.raises(ValueError, match="measures"):
         run_closed_loop(RigidPlant(PROPS), ctrl, REF, 0.01, H)  # tip_deflection not recorded
     res = run_closed_loop(RigidPlant(PROPS), ctrl, REF, 0.05, H,
                           record=("tip_deflection", "root_strain"))
     assert res.data.dtype == record_dtype(("tip_deflection", "root_strain"))
     assert np.all(res.data["tip_deflection"] == 0.0) and len(res.data) == 21
+    assert ctrl.seen == [0.0] * 21 and np.all(res.data["Mz"] == 0.1)
     with pytest.raises(ValueError, match="no output"):
         RigidPlant(PROPS).extra_outputs(["energy"])

@@ -14,11 +14,10 @@ The design chosen for the flexible-link scene, and why:
   commands, so it never exceeds the limit, and it is what the FMU (and the record) gets.
 - The LQR is designed on the rigid model augmented with the shaper's delay line (the pending
   torques are states), so it accounts for the shaper's delay of about T1/2 instead of suffering
-  it; same Bryson weights, integral action and anti-windup as `controllers.lqr.LQR`.
-- Why not feedback of the measured tip deflection (`controllers.flex.FlexLQR`): it damps the
-  first mode on the one-mode model, but in the FEM loop the measured δ also carries the higher,
-  undamped modes, and the non-collocated feedback destabilised them (spillover; measured, see
-  README). The shaper uses θ and ω only, which the modes do not move.
+  it; same Bryson weights, integral action and anti-windup as `controllers.design.lqr.LQR`.
+- It measures θ and ω only, which the modes do not move: there is no feedback through the
+  flexible dynamics, so nothing the one-mode model leaves out can be destabilised by it
+  (examples/tip_feedback.py is the tip-deflection feedback that was rejected for that).
 
 Taps: L = 1/(f1 dt) samples; w_i = 1/L for i < ⌊L⌋ and w_⌊L⌋ = (L − ⌊L⌋)/L, summing to 1.
 """
@@ -26,14 +25,27 @@ from __future__ import annotations
 
 import math
 
-import control
 import numpy as np
 
-from .lqr import LQR, linearized_model
+from .discrete import discretize_with_integral, linearized_model
+from .lqr import LQR
 
 
 def moving_average_taps(f1: float, dt: float) -> np.ndarray:
-    """Taps of the one-period moving average [-], sum 1, length ⌈1/(f1 dt)⌉ (f1 [Hz], dt [s])."""
+    """Taps of the one-period moving average.
+
+    Parameters
+    ----------
+    f1 : float
+        First elastic frequency [Hz]; its period must span at least two samples.
+    dt : float
+        Sample time [s].
+
+    Returns
+    -------
+    ndarray, shape (⌈1/(f1 dt)⌉,)
+        The weights [-], summing to 1.
+    """
     if not (math.isfinite(f1) and f1 > 0 and dt > 0):
         raise ValueError(f"need a finite first frequency f1 > 0, got {f1!r} Hz")
     length = 1.0 / (f1 * dt)
@@ -49,26 +61,56 @@ def moving_average_taps(f1: float, dt: float) -> np.ndarray:
 
 
 def shaper_response(taps, f, dt: float) -> np.ndarray:
-    """Frequency response S(e^{j2πf dt}) of the taps at frequencies f [Hz]."""
+    """Frequency response of the shaper.
+
+    Parameters
+    ----------
+    taps : array_like, shape (L,)
+        The shaper's weights.
+    f : float or array_like, shape (m,)
+        Frequencies [Hz].
+    dt : float
+        Sample time [s].
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        S(e^{j2πf dt}), complex.
+    """
     z = np.exp(-2j * math.pi * np.outer(np.atleast_1d(f), np.arange(len(taps))) * dt)
     return z @ np.asarray(taps)
 
 
 def shaped_model(props, theta_ref: float, dt: float, taps):
-    """(A, B) of the c2d rigid model + summed error + the shaper's delay line.
+    """The design model: c2d rigid model + summed error + the shaper's delay line.
 
-    State (δθ, ω, z, u_{k−1}, ..., u_{k−N}) with N = len(taps) − 1 (the past commanded torque
-    deviations [N m]); input the commanded deviation u_k; the plant gets Σ taps_i u_{k−i}.
+    Parameters
+    ----------
+    props : fmu_pendulum.rigid.RigidProperties
+        Mass properties m, I, ℓ, g.
+    theta_ref : float
+        Linearisation angle [rad].
+    dt : float
+        Sample time [s].
+    taps : ndarray, shape (N + 1,)
+        The shaper's weights.
+
+    Returns
+    -------
+    A : ndarray, shape (3 + N, 3 + N)
+        State (δθ, ω, z, u_{k−1}, ..., u_{k−N}): the past commanded torque deviations [N m]
+        after the rigid model with integral action.
+    B : ndarray, shape (3 + N, 1)
+        Input: the commanded deviation u_k; the plant gets Σ taps_i u_{k−i}.
     """
-    sysd = control.c2d(linearized_model(props, theta_ref), dt, method="zoh")
-    ad, bd = np.asarray(sysd.A), np.asarray(sysd.B)[:, 0]
+    a3, b3 = discretize_with_integral(linearized_model(props, theta_ref), dt)
+    bd = b3[:2, 0]
     n = len(taps) - 1
     a = np.zeros((3 + n, 3 + n))
     b = np.zeros((3 + n, 1))
-    a[:2, :2] = ad
+    a[:3, :3] = a3
     a[:2, 3:] = np.outer(bd, taps[1:])
     b[:2, 0] = bd * taps[0]
-    a[2, 0], a[2, 2] = dt, 1.0
     if n:
         b[3, 0] = 1.0
         a[4:, 3:-1] = np.eye(n - 1)
@@ -78,9 +120,24 @@ def shaped_model(props, theta_ref: float, dt: float, taps):
 class ShapedLQR(LQR):
     """Gravity feed-forward + LQR on the rigid model with the moving-average shaper at f1.
 
-    props: rigid mass properties; f1 [Hz]: the FMU's first elastic frequency; theta_ref [rad],
-    dt [s], u_max [N m], theta0 [rad], settle_time [s], band_fraction: as LQR.
-    `update(theta_ref, theta, omega)` returns the applied (shaped) torque [N m].
+    Parameters
+    ----------
+    props : fmu_pendulum.rigid.RigidProperties
+        Rigid mass properties.
+    f1 : float
+        The FMU's first elastic frequency [Hz].
+    theta_ref, dt, u_max, theta0, settle_time, band_fraction
+        As `controllers.design.lqr.LQR`: set point [rad], sample time [s], saturation [N m],
+        start [rad], settling time [s], band [-].
+
+    Attributes
+    ----------
+    taps : ndarray
+        The shaper's weights.
+    rigid_K : ndarray, shape (3,)
+        The gain of the rigid LQR with the same weights (for comparison).
+    K : ndarray, shape (3 + N,)
+        The gain on (δθ, ω, z, pending torques).
     """
 
     def __init__(self, props, f1: float, theta_ref: float, dt: float, u_max: float,
@@ -94,24 +151,33 @@ class ShapedLQR(LQR):
         q = np.zeros_like(self.A)
         q[:3, :3] = self.Q
         self.Q = q
-        K, _, poles = control.dlqr(self.A, self.B, self.Q, self.R)
-        self.K = np.asarray(K)[0]
-        self.closed_loop_poles = poles
-        self.reset()
+        self.solve()
 
     def reset(self):
+        """Clear the summed error and the shaper's pending torques."""
         self.z = 0.0
         self.history = np.zeros(len(self.taps) - 1)  # past commanded deviations [N m]
 
     def update(self, theta_ref: float, theta: float, omega: float) -> float:
+        """One sample of the controller.
+
+        Parameters
+        ----------
+        theta_ref : float
+            Set point [rad].
+        theta, omega : float
+            Measured angle [rad] and rate [rad/s].
+
+        Returns
+        -------
+        float
+            The applied (shaped) torque Mz [N m], within ±u_max.
+        """
         ff = self.feed_forward(theta_ref)
         err = theta - theta_ref
         v = ff - float(self.K @ np.concatenate([[err, omega, self.z], self.history]))
         u = min(max(v, -self.u_max), self.u_max)
-        dz = self.dt * err
-        pushes = -self.K[2] * dz
-        if abs(err) <= self.band and (u == v or (v > u and pushes < 0) or (v < u and pushes > 0)):
-            self.z += dz
+        self.integrate(err, u, v, self.K[2])
         applied = ff + self.taps[0] * (u - ff) + float(self.taps[1:] @ self.history)
         if len(self.history):
             self.history = np.concatenate([[u - ff], self.history[:-1]])

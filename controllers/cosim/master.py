@@ -31,19 +31,48 @@ COMPLETED, INTERRUPTED, FAILED = "completed", "interrupted", "failed"
 
 @dataclass
 class RunResult:
-    data: np.ndarray            # structured array, RECORD_DTYPE, one row per communication point
-    status: str                 # COMPLETED, INTERRUPTED or FAILED
+    """What a closed-loop run recorded.
+
+    Parameters
+    ----------
+    data : ndarray, shape (rows,)
+        Structured array of `record_dtype`, one row per communication point reached.
+    status : str
+        `COMPLETED`, `INTERRUPTED` or `FAILED`.
+    message : str
+        Why it stopped early ('' if it completed).
+    wall_time : float
+        [s].
+    info : dict
+        h [s], substeps and the plant's description.
+    """
+
+    data: np.ndarray
+    status: str
     message: str = ""
-    wall_time: float = 0.0      # [s]
+    wall_time: float = 0.0
     info: dict = field(default_factory=dict)
 
     @property
     def completed(self) -> bool:
+        """Whether the run reached its end."""
         return self.status == COMPLETED
 
 
 class Progress:
-    """Progress bar on stderr: redrawn in place on a terminal, one line per 10 % otherwise."""
+    """Progress bar on stderr: redrawn in place on a terminal, one line per 10 % otherwise.
+
+    Parameters
+    ----------
+    total : int
+        Number of steps.
+    label : str
+        Printed before the bar.
+    stream : file, optional
+        Default sys.stderr.
+    min_interval : float
+        Least time [s] between redraws on a terminal.
+    """
 
     def __init__(self, total: int, label: str = "", stream=None, min_interval: float = 0.2):
         self.total, self.label = max(int(total), 1), label
@@ -53,6 +82,15 @@ class Progress:
         self.min_interval, self._last, self._decile = min_interval, -math.inf, -1
 
     def update(self, done: int, t_sim: float):
+        """Report progress.
+
+        Parameters
+        ----------
+        done : int
+            Steps done.
+        t_sim : float
+            Simulated time reached [s].
+        """
         now = time.perf_counter()
         frac = min(done / self.total, 1.0)
         if self.tty:
@@ -72,6 +110,7 @@ class Progress:
         self.stream.flush()
 
     def close(self):
+        """End the bar's line on a terminal."""
         if self.tty:
             self.stream.write("\n")
             self.stream.flush()
@@ -105,7 +144,18 @@ def _reference(theta_ref):
 
 
 def record_dtype(extra=()) -> np.dtype:
-    """RECORD_DTYPE followed by one float column per extra plant output (e.g. tip_deflection)."""
+    """The dtype of a run's record.
+
+    Parameters
+    ----------
+    extra : iterable of str
+        Further plant outputs recorded (e.g. tip_deflection).
+
+    Returns
+    -------
+    numpy.dtype
+        `RECORD_DTYPE` followed by one float column per extra output.
+    """
     return np.dtype(RECORD_DTYPE.descr + [(name, "f8") for name in extra])
 
 
@@ -130,25 +180,64 @@ def _check_arguments(controller, t_end: float, h: float, substeps: int) -> int:
 def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, substeps: int = 1,
                     t0: float = 0.0, progress: bool = False, label: str = "",
                     record: tuple = ()) -> RunResult:
-    """Run controller and plant in closed loop on t0, t0 + h, ..., t0 + n h with n = round(t_end/h).
+    """Run controller and plant in closed loop on t0, t0 + h, ..., t0 + n h, n = round(t_end/h).
 
-    theta_ref: setpoint [rad], a number or a callable of time. controller: has `update(theta_ref,
-    theta, omega) -> Mz` and `dt == substeps * h` (checked). The plant is initialized here if it
-    is not yet and is closed on return.
-    record: names of further plant outputs (`plant.extra_outputs(names)`) read at every point and
-    recorded as extra columns after RECORD_DTYPE's. A controller with a `measurements` attribute
-    (names of such outputs; they must be in `record`) gets them as keyword arguments of `update`.
+    The plant is initialized here if it is not yet and is closed on return.
+
+    Parameters
+    ----------
+    plant : object
+        The plant interface of `controllers.cosim.plants`.
+    controller : object
+        Has ``update(theta_ref, theta, omega) -> Mz`` and ``dt == substeps * h`` (checked). One
+        with a ``measurements`` attribute (names of outputs in `record`) gets them as keyword
+        arguments of ``update``.
+    theta_ref : float or callable
+        Set point [rad], or a function of time [s].
+    t_end : float
+        Duration [s], a whole number of steps.
+    h : float
+        Communication step [s].
+    substeps : int
+        The controller samples every substeps·h; the torque is held in between.
+    t0 : float
+        Start time [s].
+    progress : bool
+        Show a `Progress` bar.
+    label : str
+        The bar's label.
+    record : tuple of str
+        Further plant outputs (``plant.extra_outputs(names)``) read at every point and recorded
+        as extra columns after `RECORD_DTYPE`'s.
+
+    Returns
+    -------
+    RunResult
+        Also when the run stopped early (Ctrl-C, a refused step).
     """
     n = _check_arguments(controller, t_end, h, substeps)
     record = tuple(record)
     measured = tuple(getattr(controller, "measurements", ()))
     if not set(measured) <= set(record):
         raise ValueError(f"the controller measures {measured} but only {record} are recorded")
-    ref = _reference(theta_ref)
     data = np.zeros(n + 1, dtype=record_dtype(record))
-    rows, status, message = 0, COMPLETED, ""
     bar = Progress(n, label) if progress else None
     start = time.perf_counter()
+    try:
+        rows, status, message = _loop(plant, controller, _reference(theta_ref), data, t0, h,
+                                      substeps, record, measured, bar)
+    finally:
+        plant.close()
+        if bar is not None:
+            bar.close()
+    return RunResult(data=data[:rows].copy(), status=status, message=message,
+                     wall_time=time.perf_counter() - start,
+                     info={"h": h, "substeps": int(substeps), "plant": plant.description})
+
+
+def _loop(plant, controller, ref, data, t0, h, substeps, record, measured, bar):
+    """The stepping of `run_closed_loop` into `data`; (rows recorded, status, message)."""
+    n, rows = len(data) - 1, 0
     try:
         with _StopOnSigint() as stop:
             plant.initialize(t0)
@@ -166,29 +255,31 @@ def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, subste
                 if k == n:
                     break
                 if stop.requested:
-                    status, message = INTERRUPTED, f"interrupted by Ctrl-C at t={t:.6g} s"
-                    break
+                    return rows, INTERRUPTED, f"interrupted by Ctrl-C at t={t:.6g} s"
                 plant.step(Mz, t, h)
                 if bar is not None:
                     bar.update(k + 1, t + h)
     except KeyboardInterrupt:
-        status, message = INTERRUPTED, "interrupted by Ctrl-C"
+        return rows, INTERRUPTED, "interrupted by Ctrl-C"
     except PlantStepError as exc:
-        status, message = FAILED, str(exc)
-    finally:
-        plant.close()
-        if bar is not None:
-            bar.close()
-    return RunResult(data=data[:rows].copy(), status=status, message=message,
-                     wall_time=time.perf_counter() - start,
-                     info={"h": h, "substeps": int(substeps), "plant": plant.description})
+        return rows, FAILED, str(exc)
+    return rows, COMPLETED, ""
 
 
 # -- CSV -------------------------------------------------------------------------------------------
 def write_csv(path, data: np.ndarray, comments: list[str] | None = None):
-    """Write a structured array as CSV: `# ` comment lines, a header row, then one row per record.
+    """Write a structured array as CSV: `# ` comment lines, a header row, one row per record.
 
     Values are written with repr(), which round-trips float64 exactly.
+
+    Parameters
+    ----------
+    path : str or path
+        The file.
+    data : ndarray
+        Structured array whose first field is ``time``.
+    comments : list of str, optional
+        Lines written first, each after ``# ``.
     """
     names = data.dtype.names
     if names[0] != "time":
@@ -203,7 +294,18 @@ def write_csv(path, data: np.ndarray, comments: list[str] | None = None):
 
 
 def read_csv(path) -> np.ndarray:
-    """Read a CSV written by `write_csv` back into a float64 structured array."""
+    """Read a CSV written by `write_csv`.
+
+    Parameters
+    ----------
+    path : str or path
+        The file.
+
+    Returns
+    -------
+    ndarray
+        float64 structured array, one field per column.
+    """
     with open(path, newline="") as fh:
         lines = [ln for ln in fh if not ln.startswith("#")]
     reader = csv.reader(lines)
@@ -213,5 +315,17 @@ def read_csv(path) -> np.ndarray:
 
 
 def read_csv_comments(path) -> list[str]:
+    """The comment lines of a CSV written by `write_csv`.
+
+    Parameters
+    ----------
+    path : str or path
+        The file.
+
+    Returns
+    -------
+    list of str
+        Without the leading ``# ``.
+    """
     with open(path) as fh:
         return [ln[2:].rstrip("\n") for ln in fh if ln.startswith("# ")]
