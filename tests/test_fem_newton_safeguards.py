@@ -60,4 +60,4 @@ def test_a_runaway_quasi_newton_iteration_is_finished_in_full_newton_not_rejecte
         m.advance(law(m.theta, m.omega, k * H), H, 0.04)
     assert m.stats["rejections"] == 0, m.stats
     assert m.stats["newton_restarts"] >= 3, m.stats
-    assert abs(m.theta - theta0) < 1e-5
+    assert abs(m.theta - sc.theta0) < 1e-5

@@ -1,7 +1,7 @@
 """The FMU's mass properties m [kg], I [kg m²], ℓ [m]: calculated parameters of its mesh.
 
 They are what a model-based controller needs for the rigid model of exactly this body
-(`controllers.cosim.plants.FMUPlant.rigid_properties()` reads them). The reference is
+(`controllers.cosim.fmu_plant.FMUPlant.rigid_properties()` reads them). The reference is
 `RigidProperties.from_mesh` on the same parameters in this process: the same mesh generator and
 quadrature, so agreement is to round-off, not to a discretization error: measured bit-identical
 (2026-12-15), so rtol 1e-15 (was 1e-12), ~5 ulp.

@@ -177,6 +177,15 @@ def _check_arguments(controller, t_end: float, h: float, substeps: int) -> int:
     return n
 
 
+def _check_measurements(controller, record) -> tuple[tuple, tuple]:
+    """(recorded outputs, the controller's measurements), which must be among them."""
+    record = tuple(record)
+    measured = tuple(getattr(controller, "measurements", ()))
+    if not set(measured) <= set(record):
+        raise ValueError(f"the controller measures {measured} but only {record} are recorded")
+    return record, measured
+
+
 def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, substeps: int = 1,
                     t0: float = 0.0, progress: bool = False, label: str = "",
                     record: tuple = ()) -> RunResult:
@@ -187,25 +196,21 @@ def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, subste
     Parameters
     ----------
     plant : object
-        The plant interface of `controllers.cosim.plants`.
+        Has the interface of `controllers.cosim.plants`.
     controller : object
         Has ``update(theta_ref, theta, omega) -> Mz`` and ``dt == substeps * h`` (checked). One
         with a ``measurements`` attribute (names of outputs in `record`) gets them as keyword
         arguments of ``update``.
     theta_ref : float or callable
         Set point [rad], or a function of time [s].
-    t_end : float
-        Duration [s], a whole number of steps.
-    h : float
-        Communication step [s].
+    t_end, h : float
+        Duration [s], a whole number of steps, and communication step [s].
     substeps : int
         The controller samples every substeps·h; the torque is held in between.
     t0 : float
         Start time [s].
-    progress : bool
-        Show a `Progress` bar.
-    label : str
-        The bar's label.
+    progress, label : bool, str
+        Show a `Progress` bar with this label.
     record : tuple of str
         Further plant outputs (``plant.extra_outputs(names)``) read at every point and recorded
         as extra columns after `RECORD_DTYPE`'s.
@@ -216,10 +221,7 @@ def run_closed_loop(plant, controller, theta_ref, t_end: float, h: float, subste
         Also when the run stopped early (Ctrl-C, a refused step).
     """
     n = _check_arguments(controller, t_end, h, substeps)
-    record = tuple(record)
-    measured = tuple(getattr(controller, "measurements", ()))
-    if not set(measured) <= set(record):
-        raise ValueError(f"the controller measures {measured} but only {record} are recorded")
+    record, measured = _check_measurements(controller, record)
     data = np.zeros(n + 1, dtype=record_dtype(record))
     bar = Progress(n, label) if progress else None
     start = time.perf_counter()
@@ -320,7 +322,7 @@ def read_csv_comments(path) -> list[str]:
     Parameters
     ----------
     path : str or path
-        The file.
+        As `read_csv`.
 
     Returns
     -------

@@ -83,10 +83,9 @@ def linearized_pendulum(props, theta_ref: float) -> control.TransferFunction:
 
     Parameters
     ----------
-    props : fmu_pendulum.rigid.RigidProperties
-        Mass properties m, I, ℓ, g.
-    theta_ref : float
-        Linearisation angle [rad].
+    props, theta_ref
+        As `controllers.design.discrete.linearized_model`, whose state-space model this is as a
+        transfer function.
 
     Returns
     -------
@@ -111,9 +110,9 @@ def place_pid(props, theta_ref: float, omega_c: float, n_filter: float = 10.0) -
     Parameters
     ----------
     props : fmu_pendulum.rigid.RigidProperties
-        Mass properties m, I, ℓ, g.
+        The plant's m, I, ℓ and g.
     theta_ref : float
-        Set point [rad], the linearisation angle.
+        Set point [rad], where the pendulum is linearised.
     omega_c : float
         Closed-loop bandwidth ω_c [rad/s].
     n_filter : float
@@ -144,11 +143,11 @@ def bandwidth_from_torque_budget(props, theta0: float, theta_ref: float, u_max: 
     Parameters
     ----------
     props : fmu_pendulum.rigid.RigidProperties
-        Mass properties m, I, ℓ, g.
+        The plant's m, I, ℓ and g.
     theta0, theta_ref : float
-        Start and set point of the step [rad].
+        The step [rad]; its size |Δθ| sets the acceleration needed.
     u_max : float
-        Torque saturation [N m]; must exceed m g ℓ.
+        The actuator's limit [N m]; must exceed m g ℓ.
 
     Returns
     -------

@@ -86,10 +86,9 @@ def shaped_model(props, theta_ref: float, dt: float, taps):
 
     Parameters
     ----------
-    props : fmu_pendulum.rigid.RigidProperties
-        Mass properties m, I, ℓ, g.
-    theta_ref : float
-        Linearisation angle [rad].
+    props, theta_ref
+        The plant and the linearisation angle [rad], as `controllers.design.discrete`'s
+        `linearized_model`.
     dt : float
         Sample time [s].
     taps : ndarray, shape (N + 1,)
@@ -159,19 +158,17 @@ class ShapedLQR(LQR):
         self.history = np.zeros(len(self.taps) - 1)  # past commanded deviations [N m]
 
     def update(self, theta_ref: float, theta: float, omega: float) -> float:
-        """One sample of the controller.
+        """One sample: the LQR on (δθ, ω, z, pending torques), then the shaper.
 
         Parameters
         ----------
-        theta_ref : float
-            Set point [rad].
-        theta, omega : float
-            Measured angle [rad] and rate [rad/s].
+        theta_ref, theta, omega : float
+            As `controllers.design.lqr.LQR.update` [rad, rad, rad/s].
 
         Returns
         -------
         float
-            The applied (shaped) torque Mz [N m], within ±u_max.
+            The applied (shaped) torque Mz [N m], a convex combination of saturated commands.
         """
         ff = self.feed_forward(theta_ref)
         err = theta - theta_ref

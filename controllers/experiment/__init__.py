@@ -14,8 +14,8 @@ Writes <out>/closed_loop.csv (time first, one column per signal and run) and <ou
 and prints the metrics table. Exit status: 0 done, 1 a run failed (FMU refused a step), 2 bad
 input, 130 Ctrl-C (partial results are still written).
 
-Modules: `cli` (the command line), `run` (one controller's runs, the whole experiment and its
-outputs), `flexible` (tip metrics, FMU replay and checks of the flexible scenes), `metrics`
-(step metrics and the table), `plotting` (the figures). The scenes are
-`pendulum_lab.scenes.EXPERIMENT`.
+Modules: `cli` (the command line), `run` (one controller's runs, the whole experiment), `report`
+(the CSV, the figure, the table, the checks), `flexible` (tip metrics, FMU replay and checks of
+the flexible scenes), `metrics` (step metrics and the table), `plotting` (the figures). The
+scenes are `pendulum_lab.scenes.EXPERIMENT`.
 """

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from ..cosim.master import COMPLETED
-from ..cosim.plants import FMUPlant
+from ..cosim.fmu_plant import FMUPlant
 from ..design.margins import margins
 
 # outputs recorded per step in flexible scenes (controllers.cosim.master.run_closed_loop `record`)

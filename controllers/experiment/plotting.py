@@ -103,12 +103,8 @@ def plot_flexible(runs, cfg, path: Path, fidelity: str = "full"):
 
     Parameters
     ----------
-    runs : list of controllers.experiment.run.ControllerRun
-        With tip metrics.
-    cfg : controllers.experiment.run.Config
-        For the title.
-    path : pathlib.Path
-        The PNG written.
+    runs, cfg, path
+        As `plot`; the runs carry the tip metrics of `controllers.experiment.flexible`.
     fidelity : str
         The FMU's fidelity, for the labels.
     """

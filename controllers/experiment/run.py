@@ -1,5 +1,5 @@
-"""One controller's runs (FMU loop, rigid loop, replay, metrics) and the whole experiment with its
-CSV, figure, table and checks."""
+"""One controller's runs (FMU loop, rigid loop, replay, metrics) and the whole experiment; its
+outputs are `controllers.experiment.report`'s."""
 from __future__ import annotations
 
 import math
@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.build import DEFAULT_FMU, REPO, ensure_fmu
-from ..cosim.master import COMPLETED, INTERRUPTED, RunResult, run_closed_loop, write_csv
-from ..cosim.plants import FMUPlant, RigidPlant
+from ..cosim.master import COMPLETED, INTERRUPTED, RunResult, run_closed_loop
+from ..cosim.fmu_plant import FMUPlant
+from ..cosim.plants import RigidPlant
 from ..design.defaults import DESIGNS, make_controller, saturation_limit
-from .flexible import FLEX_COLUMNS, FLEX_RECORD, evaluate_flexible, flex_checks
-from .metrics import format_table, step_metrics
-from .plotting import plot, plot_flexible
+from .flexible import FLEX_RECORD, evaluate_flexible
+from .metrics import step_metrics
+from .report import report
 
 
 @dataclass
@@ -234,139 +235,8 @@ def evaluate(run: ControllerRun, cfg: Config, theta0: float, omega0: float) -> d
     return out
 
 
-def combined_table(runs: list[ControllerRun]) -> np.ndarray:
-    """All runs on the common time grid, for the CSV.
-
-    Parameters
-    ----------
-    runs : list of ControllerRun
-
-    Returns
-    -------
-    ndarray
-        Structured array: time, theta_ref, then per controller and loop theta/omega/Mz (and the
-        recorded extras), columns ``<ctrl>_<fem|rigid>_<signal>``; NaN past a run that stopped.
-    """
-    n = max(len(r.fem.data) for r in runs)
-    base = max((r.fem for r in runs), key=lambda res: len(res.data)).data
-    cols = [("time", base["time"]), ("theta_ref", base["theta_ref"])]
-    for r in runs:
-        for loop, res in (("fem", r.fem), ("rigid", r.rigid)):
-            if res is None:
-                continue
-            for sig in [n for n in res.data.dtype.names if n not in ("time", "theta_ref")]:
-                col = np.full(n, np.nan)
-                col[:len(res.data)] = res.data[sig]
-                cols.append((f"{r.name}_{loop}_{sig}", col))
-    table = np.zeros(n, dtype=[(name, "f8") for name, _ in cols])
-    for name, col in cols:
-        table[name] = col
-    return table
-
-
-def metrics_rows(runs: list[ControllerRun], fmu_label: str = "FEM"):
-    """Rows of the metrics table.
-
-    Parameters
-    ----------
-    runs : list of ControllerRun
-    fmu_label : str
-        Label of the FMU loop ("FEM", or "FMU <fidelity>" in flexible scenes).
-
-    Returns
-    -------
-    list of (str, dict)
-        (``"<NAME> <loop>"``, metrics) of each loop with step metrics.
-    """
-    rows = []
-    for r in runs:
-        for loop, label in (("fem", fmu_label), ("rigid", "rigid ODE" if fmu_label != "FEM"
-                                                  else "rigid")):
-            m = r.metrics.get(loop)
-            if m and "rise_time" in m:
-                rows.append((f"{r.name.upper()} {label}", m))
-    return rows
-
-
-def checks(runs: list[ControllerRun], tol: float = 1e-3) -> list[tuple[str, bool]]:
-    """The acceptance checks of the experiment.
-
-    Parameters
-    ----------
-    runs : list of ControllerRun
-    tol : float
-        Bound [rad] on the steady-state error and the replay deviation.
-
-    Returns
-    -------
-    list of (str, bool)
-        (description, passed).
-    """
-    out = []
-    for r in runs:
-        m = r.metrics.get("fem", {})
-        peak = np.abs(r.fem.data["Mz"]).max()
-        out.append((f"{r.name}: FEM run completed", r.fem.status == COMPLETED))
-        if "steady_state_error" in m:
-            out.append((f"{r.name}: steady-state error {m['steady_state_error']:.2e} <= {tol:g} "
-                        "rad", m["steady_state_error"] <= tol))
-        out.append((f"{r.name}: peak |Mz| {peak:.4g} <= saturation {r.u_max:.4g} N m",
-                    peak <= r.u_max))
-        if "replay" in m:
-            out.append((f"{r.name}: rigid replay of the FEM torque within {m['replay']:.2e} <= "
-                        f"{tol:g} rad of the FEM θ", m["replay"] <= tol))
-    return out
-
-
-def _csv_comments(runs: list[ControllerRun], cfg: Config) -> list[str]:
-    comments = [f"closed-loop experiment: controllers {','.join(r.name for r in runs)}, "
-                f"setpoint {cfg.setpoint!r} rad, duration {cfg.duration!r} s, "
-                f"communication step {cfg.h!r} s, controller every {cfg.substeps} step(s)",
-                f"FMU {cfg.fmu} parameters {cfg.fmu_params or 'default'}"]
-    for r in runs:
-        comments.append(f"{r.name}: status {r.fem.status} {r.fem.message}".rstrip())
-        p = r.props
-        comments.append(f"{r.name}: saturation {float(r.u_max)!r} N m; m {float(p.mass)!r} kg, "
-                        f"I {float(p.inertia)!r} kg m^2, l {float(p.l_com)!r} m, "
-                        f"g {float(p.g)!r} m/s^2")
-    return comments
-
-
-def report(runs: list[ControllerRun], cfg: Config, log=print):
-    """Write closed_loop.csv and closed_loop.png, log the metrics table and the checks.
-
-    Parameters
-    ----------
-    runs : list of ControllerRun
-    cfg : Config
-        Output folder, plot switch, scene kind.
-    log : callable
-        Receives each line.
-    """
-    csv_path = cfg.out / "closed_loop.csv"
-    write_csv(csv_path, combined_table(runs), _csv_comments(runs, cfg))
-    log(f"wrote {csv_path}")
-    fidelity = str(cfg.fmu_params.get("fidelity", "auto"))
-    if cfg.plot and runs:
-        png = cfg.out / "closed_loop.png"
-        if cfg.flexible:
-            plot_flexible(runs, cfg, png, fidelity)
-        else:
-            plot(runs, cfg, png)
-        log(f"wrote {png}")
-    rows = metrics_rows(runs, f"FMU {fidelity}" if cfg.flexible else "FEM")
-    if rows:
-        log("")
-        log(format_table(rows, extra=FLEX_COLUMNS if cfg.flexible else
-                         {"max|θ_FEM−θ_rigid| [rad]": "dev_theta",
-                          "rigid replay max|Δθ| [rad]": "replay"}))
-    log("")
-    for text, ok in checks(runs) + (flex_checks(runs, fidelity) if cfg.flexible else []):
-        log(f"  [{'PASS' if ok else 'FAIL'}] {text}")
-
-
 def run_experiment(cfg: Config, log=print, designs=None) -> tuple[list[ControllerRun], int]:
-    """Run every controller of cfg, then `report`.
+    """Run every controller of cfg, then `controllers.experiment.report.report`.
 
     Parameters
     ----------

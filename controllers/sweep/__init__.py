@@ -22,7 +22,8 @@ runs only what is not recorded yet. Ctrl-C stops: finished rows stay, running on
 
 Exit status: 0 all recorded runs completed, 1 some failed, 2 bad input, 130 Ctrl-C.
 
-Modules: `cli` (the command line), `grid` (what runs: parsing, configurations, keys), `driver`
+Modules: `cli` (the command line), `names` (what can be set, and its syntax), `grid` (what runs:
+the configurations and their keys), `driver`
 (`run_sweep`: which runs remain, serially or on a cluster), `cluster` (the Dask side), `run` (one
 run in a worker), `results` (runs.csv, progress, summary plot).
 """

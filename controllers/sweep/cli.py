@@ -9,7 +9,8 @@ from pathlib import Path
 
 from ..cosim.build import DEFAULT_FMU, REPO, ensure_fmu
 from .driver import run_sweep
-from .grid import SpecError, SweepSpec, fmu_name_table, model_digest, split_assignment
+from .grid import SweepSpec
+from .names import SpecError, fmu_name_table, model_digest, split_assignment
 from .run import COMPLETED, release_process_fmu
 
 

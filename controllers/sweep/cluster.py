@@ -7,7 +7,7 @@ import os
 import uuid
 from pathlib import Path
 
-from .grid import model_digest
+from .names import model_digest
 from .run import COMPLETED, CRASHED, after_retry, run_config
 
 try:
@@ -208,7 +208,13 @@ class FMUShipment(WorkerPlugin):
         self.path = None
 
     def setup(self, worker):
-        """Write the FMU into the worker's local directory (once) and remember its path."""
+        """Write the FMU into the worker's local directory (once) and remember its path.
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker starting the plugin.
+        """
         folder = Path(worker.local_directory) / f"fem-pendulum-fmu-{self.digest[:16]}"
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / "FEMPendulum.fmu"
@@ -227,7 +233,13 @@ class IgnoreSigint(WorkerPlugin):
     name = "controllers-sweep-ignore-sigint"
 
     def setup(self, worker):
-        """Ignore SIGINT in the worker's main thread."""
+        """Ignore SIGINT in the worker's main thread.
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker starting the plugin.
+        """
         import signal
         import threading
 

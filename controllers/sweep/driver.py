@@ -57,6 +57,14 @@ def _record(cfg, row, store, progress, outcome):
     progress.update(ok)
 
 
+def _pending(spec, runs, out, retry_failed):
+    """The result store in out and the configurations it does not hold yet."""
+    out.mkdir(parents=True, exist_ok=True)
+    store = ResultStore(out, columns_for(spec.value_names()))
+    done = store.done(retry_failed)
+    return store, [c for c in runs if c["key"] not in done]
+
+
 def run_sweep(spec: SweepSpec, fmu_path: Path, out: Path, workers: int | None = None,
               scheduler: str | None = None, serial: bool = False, retry_failed: bool = False,
               progress: bool = True, plot: bool = True, log=print) -> SweepOutcome:
@@ -70,18 +78,14 @@ def run_sweep(spec: SweepSpec, fmu_path: Path, out: Path, workers: int | None = 
         The .fmu file.
     out : pathlib.Path
         Output folder (runs.csv, sweep.png).
-    workers : int, optional
-        LocalCluster size (default one per core).
-    scheduler : str, optional
-        Address of an existing Dask scheduler.
+    workers, scheduler : int, str, optional
+        LocalCluster size (default one per core), or the address of an existing scheduler.
     serial : bool
         No Dask, everything in this process (the benchmark's baseline).
     retry_failed : bool
         Also re-run configurations recorded as failed.
-    progress : bool
-        Progress on stderr.
-    plot : bool
-        Write sweep.png.
+    progress, plot : bool
+        Progress on stderr; write sweep.png.
     log : callable
         Receives each line of the log.
 
@@ -90,30 +94,30 @@ def run_sweep(spec: SweepSpec, fmu_path: Path, out: Path, workers: int | None = 
     SweepOutcome
     """
     runs = spec.runs()
-    out.mkdir(parents=True, exist_ok=True)
-    store = ResultStore(out, columns_for(spec.value_names()))
-    done = store.done(retry_failed)
-    todo = [c for c in runs if c["key"] not in done]
+    store, todo = _pending(spec, runs, out, retry_failed)
     outcome = SweepOutcome(skipped=len(runs) - len(todo), csv=store.path)
     log(f"sweep: {len(runs)} runs, {outcome.skipped} already in {store.path}, {len(todo)} to run")
     start = time.perf_counter()
     bar = SweepProgress(len(todo), enabled=progress)
     record = lambda cfg, row: _record(cfg, row, store, bar, outcome)
     try:
-        if not todo:
-            pass
-        elif serial:
-            _serial(todo, fmu_path, record)
-        else:
-            on_cluster(todo, fmu_path, record, workers, scheduler, log)
+        if todo:
+            if serial:
+                _serial(todo, fmu_path, record)
+            else:
+                on_cluster(todo, fmu_path, record, workers, scheduler, log)
     except KeyboardInterrupt:
         outcome.interrupted = True
     finally:
         bar.close()
     outcome.wall_time = time.perf_counter() - start
+    _summarize(outcome, store, spec, runs, out / "sweep.png" if plot else None)
+    return outcome
+
+
+def _summarize(outcome, store, spec, runs, png):
+    """This sweep's recorded rows into the outcome, and the summary plot if png is a path."""
     keys = [c["key"] for c in runs]
     outcome.rows = {k: store.rows[k] for k in keys if k in store.rows}
-    if plot and outcome.rows:
-        outcome.plot = plot_summary(list(outcome.rows.values()), spec.grid, spec.samples,
-                                    out / "sweep.png")
-    return outcome
+    if png is not None and outcome.rows:
+        outcome.plot = plot_summary(list(outcome.rows.values()), spec.grid, spec.samples, png)

@@ -25,155 +25,37 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
-import re
-import zipfile
 import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
 
-CONTROLLERS = ("pid", "lqr")
-# name -> (type, default, check, description); u_max None means sat_factor · m g ℓ
-CONTROLLER_SETTINGS = {
-    "controller": (str, "pid", lambda v: v in CONTROLLERS, "pid or lqr"),
-    "gain_scale": (float, 1.0, lambda v: math.isfinite(v) and v > 0,
-                   "factor on every gain of the default design, > 0"),
-    "u_max": (float, None, lambda v: math.isfinite(v) and v > 0, "torque saturation [N m], > 0"),
-    "sat_factor": (float, 3.0, lambda v: math.isfinite(v) and v > 0,
-                   "saturation as a multiple of m g l, > 0 (default 3)"),
-    "setpoint": (float, math.pi / 2, math.isfinite, "theta_ref [rad]"),
-}
-DISTRIBUTIONS = {"normal": 2, "uniform": 2, "lognormal": 2}
-_RANGE = re.compile(r"^\s*([^:]+):([^:]+):([^:]+)\s*$")
-_DIST = re.compile(r"^\s*([a-z]+)\s*\(\s*([^,()]+)\s*,\s*([^,()]+)\s*\)\s*$")
+from .names import CONTROLLER_SETTINGS, NameTable, SpecError, parse_distribution, parse_values
 
 
-class SpecError(ValueError):
-    """A sweep/sample specification that cannot be run (reported as a command-line error)."""
-
-
-# -- command-line syntax -----------------------------------------------------------------------
-def split_assignment(text: str) -> tuple[str, str]:
-    """'NAME=rest' -> (NAME, rest); SpecError without '='."""
-    if "=" not in text:
-        raise SpecError(f"expected NAME=VALUES, got {text!r}")
-    name, rest = text.split("=", 1)
-    name, rest = name.strip(), rest.strip()
-    if not name or not rest:
-        raise SpecError(f"expected NAME=VALUES, got {text!r}")
-    return name, rest
-
-
-def parse_values(text: str) -> list[str] | tuple[float, float, int]:
-    """'a,b,c' -> ['a', 'b', 'c'] (raw strings); 'lo:hi:n' -> (lo, hi, n), n evenly spaced points
-    from lo to hi inclusive (n >= 1; n = 1 needs lo == hi)."""
-    m = _RANGE.match(text)
-    if m:
-        try:
-            lo, hi, n = float(m[1]), float(m[2]), float(m[3])
-        except ValueError:
-            raise SpecError(f"range must be lo:hi:n with numbers, got {text!r}") from None
-        if not (math.isfinite(lo) and math.isfinite(hi)) or n != int(n) or n < 1:
-            raise SpecError(f"range lo:hi:n needs finite lo, hi and an integer n >= 1, "
-                            f"got {text!r}")
-        if n == 1 and lo != hi:
-            raise SpecError(f"range {text!r} has one point but lo != hi")
-        return lo, hi, int(n)
-    if ":" in text:
-        raise SpecError(f"range must be lo:hi:n, got {text!r}")
-    values = [v.strip() for v in text.split(",")]
-    if any(not v for v in values):
-        raise SpecError(f"empty value in list {text!r}")
-    return values
-
-
-def parse_distribution(text: str) -> tuple[str, float, float]:
-    """'normal(mu,sigma)', 'uniform(a,b)' or 'lognormal(mu,sigma)' (of ln x) -> (kind, p1, p2)."""
-    m = _DIST.match(text)
-    if not m or m[1] not in DISTRIBUTIONS:
-        raise SpecError(f"expected normal(mu,sigma), uniform(a,b) or lognormal(mu,sigma), "
-                        f"got {text!r}")
-    try:
-        p1, p2 = float(m[2]), float(m[3])
-    except ValueError:
-        raise SpecError(f"distribution parameters must be numbers, got {text!r}") from None
-    if not (math.isfinite(p1) and math.isfinite(p2)):
-        raise SpecError(f"distribution parameters must be finite, got {text!r}")
-    if m[1] in ("normal", "lognormal") and p2 < 0:
-        raise SpecError(f"sigma must be >= 0, got {text!r}")
-    if m[1] == "uniform" and not p1 <= p2:
-        raise SpecError(f"uniform(a,b) needs a <= b, got {text!r}")
-    return m[1], p1, p2
-
-
-# -- names and types ---------------------------------------------------------------------------
-@dataclass
-class NameTable:
-    """Which names exist and how their values convert: FMU parameters (fmpy variables of the
-    modelDescription, causality parameter) and the controller settings."""
-
-    fmu_vars: dict  # name -> fmpy ScalarVariable
-
-    def kind(self, name: str) -> str:
-        if name in CONTROLLER_SETTINGS:
-            return "setting"
-        if name in self.fmu_vars:
-            return "fmu"
-        raise SpecError(f"unknown name {name!r}; controller settings: "
-                        f"{', '.join(CONTROLLER_SETTINGS)}; FMU parameters: "
-                        f"{', '.join(sorted(self.fmu_vars))}")
-
-    def numeric(self, name: str) -> bool:
-        if self.kind(name) == "setting":
-            return CONTROLLER_SETTINGS[name][0] is float
-        return self.fmu_vars[name].type in ("Real", "Integer")
-
-    def convert(self, name: str, raw):
-        """raw (string from the command line or number) as the value the run uses."""
-        if self.kind(name) == "setting":
-            typ, _, ok, desc = CONTROLLER_SETTINGS[name]
-            try:
-                value = typ(raw)
-            except (TypeError, ValueError):
-                raise SpecError(f"{name} must be {desc}, got {raw!r}") from None
-            if not ok(value):
-                raise SpecError(f"{name} must be {desc}, got {raw!r}")
-            return value
-        from ..cosim.fmi import convert_value
-
-        try:
-            return convert_value(self.fmu_vars[name], raw)
-        except (TypeError, ValueError) as exc:
-            raise SpecError(f"FMU parameter {name} ({self.fmu_vars[name].type}): {exc}") from None
-
-
-def fmu_name_table(fmu_path) -> NameTable:
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu_path))
-    return NameTable({v.name: v for v in md.modelVariables if v.causality == "parameter"})
-
-
-def model_digest(fmu_path) -> str:
-    """sha256 of the FMU's contents without what changes on every build (the modelDescription's
-    guid and generation time, zip timestamps): the same sources give the same digest."""
-    h = hashlib.sha256()
-    with zipfile.ZipFile(fmu_path) as z:
-        for name in sorted(z.namelist()):
-            data = z.read(name)
-            if name == "modelDescription.xml":
-                data = re.sub(rb'(guid|generationDateAndTime)="[^"]*"', rb'\1=""', data)
-            h.update(name.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
-    return h.hexdigest()
-
-
-# -- the sweep ---------------------------------------------------------------------------------
 @dataclass
 class SweepSpec:
-    """Everything a sweep runs. `fixed`: name -> value set for every run; `grid`: name -> list of
-    values (full factorial, in the order given); `samples`: name -> (kind, p1, p2) drawn
-    `n_samples` times with `seed`. t_end: experiment duration [s]; dt: communication step [s]."""
+    """Everything a sweep runs.
+
+    Parameters
+    ----------
+    names : NameTable
+        The names that can be set.
+    model : str
+        `model_digest` of the FMU.
+    t_end, dt : float
+        Experiment duration and communication step [s].
+    fixed : dict
+        name -> value set for every run.
+    grid : dict
+        name -> list of values (full factorial, in the order given).
+    samples : dict
+        name -> (kind, p1, p2), drawn `n_samples` times with `seed`.
+    n_samples : int
+        Number of Monte Carlo samples.
+    seed : int or None
+        Seed of the draws.
+    """
 
     names: NameTable
     model: str
@@ -186,6 +68,15 @@ class SweepSpec:
     seed: int | None = None
 
     def add_grid(self, name: str, text: str):
+        """Sweep a name (``--sweep NAME=VALUES``).
+
+        Parameters
+        ----------
+        name : str
+            A known name, not yet swept or sampled.
+        text : str
+            Its values, as `parse_values` reads them.
+        """
         self._check_new(name)
         parsed = parse_values(text)
         if isinstance(parsed, tuple):
@@ -201,6 +92,13 @@ class SweepSpec:
         self.grid[name] = values
 
     def add_sample(self, name: str, text: str):
+        """Sample a real-valued name (``--sample NAME=DIST``).
+
+        Parameters
+        ----------
+        name, text : str
+            As `add_grid`, with a distribution that `parse_distribution` reads for text.
+        """
         self._check_new(name)
         if not self.names.numeric(name) or (self.names.kind(name) == "fmu"
                                             and self.names.fmu_vars[name].type != "Real"):
@@ -208,6 +106,15 @@ class SweepSpec:
         self.samples[name] = parse_distribution(text)
 
     def set_fixed(self, name: str, raw):
+        """Fix a name for every run (``--param NAME=VALUE``).
+
+        Parameters
+        ----------
+        name : str
+            A known name, not swept or sampled.
+        raw : str or number
+            Its value.
+        """
         self.names.kind(name)
         if name in self.grid or name in self.samples:
             raise SpecError(f"{name} is swept or sampled and cannot also be fixed")
@@ -222,7 +129,13 @@ class SweepSpec:
     def draws(self) -> dict[str, np.ndarray]:
         """The Monte Carlo values: per name its own stream default_rng([seed, crc32(name)]), so
         a name's draws do not depend on the other names, and the first N draws stay the same
-        when --samples grows (resuming a larger study reuses the runs already made)."""
+        when --samples grows (resuming a larger study reuses the runs already made).
+
+        Returns
+        -------
+        dict
+            name -> ndarray, shape (n_samples,).
+        """
         out = {}
         for name, (kind, p1, p2) in self.samples.items():
             rng = np.random.default_rng([int(self.seed), zlib.crc32(name.encode())])
@@ -235,15 +148,26 @@ class SweepSpec:
         return out
 
     def value_names(self) -> list[str]:
-        """Every name a row records, in a stable order: controller, fidelity, fixed, swept,
-        sampled."""
+        """Every name a row records.
+
+        Returns
+        -------
+        list of str
+            In a stable order: controller, fidelity, fixed, swept, sampled.
+        """
         names = ["controller", "fidelity"]
         for group in (self.fixed, self.grid, self.samples):
             names += [n for n in group if n not in names]
         return names
 
     def runs(self) -> list[dict]:
-        """All run configurations: the grid's full factorial (× the samples if any)."""
+        """All run configurations: the grid's full factorial (× the samples if any).
+
+        Returns
+        -------
+        list of dict
+            The configurations (see the module doc), each with its key.
+        """
         if self.samples and (self.n_samples < 1 or self.seed is None):
             raise SpecError("--sample needs --samples N >= 1 and --seed S")
         if self.n_samples and not self.samples:
@@ -281,8 +205,19 @@ class SweepSpec:
 
 
 def config_key(cfg: dict) -> str:
-    """16 hex digits of the sha256 of the canonical JSON of what determines a run's result
-    (floats as repr, which round-trips them exactly)."""
+    """The key of a run: a hash of what determines its result.
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration.
+
+    Returns
+    -------
+    str
+        16 hex digits of the sha256 of the canonical JSON of controller, fmu_params, settings,
+        t_end, dt and model (floats as repr, which round-trips them exactly).
+    """
     core = {k: cfg[k] for k in ("controller", "fmu_params", "settings", "t_end", "dt", "model")}
     text = json.dumps(core, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

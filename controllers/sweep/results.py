@@ -23,8 +23,18 @@ STATUS_COLUMNS = ("status", "message", "attempts", "worker", "wall_time", "cpu_t
 
 
 def columns_for(value_names: list[str]) -> list[str]:
-    """Header of runs.csv: key, the recorded values, sample, seed, t_end, dt, status columns,
-    then the metrics."""
+    """Header of runs.csv.
+
+    Parameters
+    ----------
+    value_names : list of str
+        The recorded names (`controllers.sweep.grid.SweepSpec.value_names`).
+
+    Returns
+    -------
+    list of str
+        key, the recorded values, sample, seed, t_end, dt, status columns, then the metrics.
+    """
     return (["key", *value_names, "sample", "seed", "t_end", "dt", *STATUS_COLUMNS, *METRICS,
              *EXTRA])
 
@@ -41,7 +51,15 @@ def _cell(v) -> str:
 
 class ResultStore:
     """runs.csv in `folder`: existing rows are read (`rows`, key -> row of strings); `append`
-    writes one row and flushes it to disk."""
+    writes one row and flushes it to disk.
+
+    Parameters
+    ----------
+    folder : path
+        Where runs.csv is (created with its header if missing).
+    columns : list of str
+        The header; an existing file with another one is a ValueError.
+    """
 
     def __init__(self, folder: Path, columns: list[str]):
         self.path = Path(folder) / "runs.csv"
@@ -70,10 +88,27 @@ class ResultStore:
                 fh.write("\n")
 
     def done(self, retry_failed: bool = False) -> set[str]:
-        """Keys recorded; with retry_failed only those that completed."""
+        """Keys recorded.
+
+        Parameters
+        ----------
+        retry_failed : bool
+            Only those that completed.
+
+        Returns
+        -------
+        set of str
+        """
         return {k for k, r in self.rows.items() if not retry_failed or r["status"] == COMPLETED}
 
     def append(self, row: dict):
+        """Write one row and flush it to disk (fsync).
+
+        Parameters
+        ----------
+        row : dict
+            column -> value (missing columns are empty).
+        """
         buf = io.StringIO()
         csv.writer(buf).writerow([_cell(row.get(c)) for c in self.columns])
         with open(self.path, "a", newline="") as fh:
@@ -84,7 +119,20 @@ class ResultStore:
 
 
 def full_row(cfg: dict, result: dict) -> dict:
-    """The CSV row of a run: its recorded values plus the worker's result."""
+    """The CSV row of a run.
+
+    Parameters
+    ----------
+    cfg : dict
+        The configuration.
+    result : dict
+        The worker's row (`controllers.sweep.run.run_config`).
+
+    Returns
+    -------
+    dict
+        The recorded values plus the result.
+    """
     row = dict(cfg["values"], key=cfg["key"], sample=cfg["sample"], seed=cfg["seed"],
                t_end=cfg["t_end"], dt=cfg["dt"])
     row.update(result)
@@ -93,7 +141,17 @@ def full_row(cfg: dict, result: dict) -> dict:
 
 class SweepProgress:
     """Progress on stderr: runs done/total, failures, elapsed and estimated time left. Redrawn in
-    place on a terminal; otherwise one line per finished run at most every 5 s (and the last)."""
+    place on a terminal; otherwise one line per finished run at most every 5 s (and the last).
+
+    Parameters
+    ----------
+    total : int
+        Runs to do.
+    stream : file, optional
+        Default sys.stderr.
+    enabled : bool
+        Write anything at all.
+    """
 
     def __init__(self, total: int, stream=None, enabled: bool = True):
         self.total, self.enabled = total, enabled and total > 0
@@ -102,6 +160,13 @@ class SweepProgress:
         self.start, self.done, self.failed, self._last = time.perf_counter(), 0, 0, -math.inf
 
     def update(self, ok: bool):
+        """Count one finished run.
+
+        Parameters
+        ----------
+        ok : bool
+            It completed.
+        """
         self.done += 1
         self.failed += 0 if ok else 1
         if not self.enabled:
@@ -119,6 +184,7 @@ class SweepProgress:
         self.stream.flush()
 
     def close(self):
+        """End the line on a terminal."""
         if self.enabled and self.tty:
             self.stream.write("\n")
             self.stream.flush()
@@ -136,7 +202,24 @@ def plot_summary(rows: list[dict], grid: dict, samples: dict, path: Path, metric
     """PNG summary of settling time [s] (NaN = did not settle or failed, drawn grey/omitted):
     Monte Carlo -> histogram plus scatter against each sampled name; a 2-D grid -> heat map
     (worst value over any further dimension); a 1-D grid -> line plot; one panel per controller
-    if the controller is swept. Returns the path, or None without rows."""
+    if the controller is swept.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of runs.csv (strings).
+    grid, samples : dict
+        The sweep's grid and samples (`controllers.sweep.grid.SweepSpec`).
+    path : pathlib.Path
+        The PNG written.
+    metric : str
+        The column shown.
+
+    Returns
+    -------
+    pathlib.Path or None
+        path, or None without rows.
+    """
     if not rows:
         return None
     import matplotlib
@@ -153,19 +236,23 @@ def plot_summary(rows: list[dict], grid: dict, samples: dict, path: Path, metric
         _plot_monte_carlo(axes, rows, ctrls, list(samples), metric)
     else:
         for ax, c in zip(axes, ctrls):
-            sub = [r for r in rows if r["controller"] == c]
-            if len(dims) >= 2:
-                _heat_map(fig, ax, sub, grid, dims, metric)
-            elif len(dims) == 1:
-                _line(ax, sub, grid, dims[0], metric)
-            else:
-                ax.bar([c], [_num(sub[0][metric])])
-                ax.set_ylabel(f"{metric} [s]")
-            ax.set_title(f"{c.upper()}: {metric.replace('_', ' ')} [s]")
+            _plot_grid(fig, ax, [r for r in rows if r["controller"] == c], c, grid, dims, metric)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _plot_grid(fig, ax, sub, controller, grid, dims, metric):
+    """One controller's panel of a grid sweep: heat map, line or bar by the swept dimensions."""
+    if len(dims) >= 2:
+        _heat_map(fig, ax, sub, grid, dims, metric)
+    elif len(dims) == 1:
+        _line(ax, sub, grid, dims[0], metric)
+    else:
+        ax.bar([controller], [_num(sub[0][metric])])
+        ax.set_ylabel(f"{metric} [s]")
+    ax.set_title(f"{controller.upper()}: {metric.replace('_', ' ')} [s]")
 
 
 def _plot_monte_carlo(axes, rows, ctrls, names, metric):

@@ -34,7 +34,8 @@ import traceback
 from pathlib import Path
 
 from ..cosim.fmi import extracted_copy, fmi_callbacks
-from ..cosim.plants import FMUPlant, PlantStepError
+from ..cosim.fmu_plant import FMUPlant
+from ..cosim.plants import PlantStepError
 
 COMPLETED, DISCARDED, CRASHED = "completed", "discarded", "crashed"
 METRICS = ("rise_time", "overshoot", "settling_time", "settling_time_tol", "steady_state_error",
@@ -164,7 +165,13 @@ class PooledFMUPlant(FMUPlant):
 
 # -- one run -----------------------------------------------------------------------------------
 def worker_id() -> str:
-    """host:pid of this process."""
+    """This process's name in the rows.
+
+    Returns
+    -------
+    str
+        host:pid.
+    """
     return f"{socket.gethostname()}:{os.getpid()}"
 
 

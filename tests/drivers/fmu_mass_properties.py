@@ -43,7 +43,7 @@ def geometry_and_bad_values(fmu):
 
 def controller_plant(fmu):
     """`FMUPlant.rigid_properties()` with the mesh fallback disabled."""
-    from controllers.cosim.plants import FMU_MASS_NAMES, FMUPlant
+    from controllers.cosim.fmu_plant import FMU_MASS_NAMES, FMUPlant
     plant = FMUPlant(fmu, parameters={"maxh": 0.06, "fidelity": "reduced"})
     plant.initialize()
     import fmu_pendulum.rigid as rigid_module

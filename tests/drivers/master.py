@@ -5,7 +5,8 @@ import signal
 
 from controllers.cosim.master import run_closed_loop, write_csv
 from controllers.design.pid import PID, bandwidth_from_torque_budget, place_pid
-from controllers.cosim.plants import FMUPlant, RigidPlant
+from controllers.cosim.fmu_plant import FMUPlant
+from controllers.cosim.plants import RigidPlant
 
 REF, H = math.pi / 2, 0.01
 
