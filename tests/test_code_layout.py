@@ -3,6 +3,8 @@ sizes, no import cycle, no import of another module's private name, and numpydoc
 the public API (the API reference is generated from them with Sphinx autodoc/autosummary)."""
 import ast
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -240,3 +242,14 @@ def test_docstring_check_sees_a_missing_parameter():
 @pytest.mark.parametrize("name", ["controllers.experiment", "controllers.sweep"])
 def test_command_packages_have_a_main(name):
     assert f"{name}.__main__" in MODULES and f"{name}.cli" in MODULES
+
+
+def test_commands_do_not_import_the_model_before_the_fmu():
+    """A master process must run the FMU's packaged copy of fmu_pendulum: the commands' modules
+    import it only inside functions that run after the FMU is instantiated."""
+    code = ("import sys, controllers.experiment.cli, controllers.sweep.cli, controllers.sweep.run; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'fmu_pendulum'))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"

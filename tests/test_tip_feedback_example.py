@@ -18,7 +18,8 @@ from controllers.design.margins import margins
 from fmu_pendulum.rigid import RigidProperties
 
 REPO = Path(__file__).resolve().parent.parent
-_spec = importlib.util.spec_from_file_location("tip_feedback", REPO / "examples" / "tip_feedback.py")
+EXAMPLE = REPO / "examples" / "tip_feedback.py"
+_spec = importlib.util.spec_from_file_location("tip_feedback", EXAMPLE)
 tf = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(tf)
 DESIGNS = {**tf.DESIGNS, "tipfb": tf.TIP_FEEDBACK}
@@ -131,7 +132,7 @@ def test_tipfb_without_a_mode_falls_back_to_the_rigid_lqr():
 
 def test_help_offers_tipfb():
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    proc = subprocess.run([sys.executable, str(REPO / "examples" / "tip_feedback.py"), "--help"],
+    proc = subprocess.run([sys.executable, str(EXAMPLE), "--help"],
                           env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert "tipfb" in proc.stdout and "shaped" in proc.stdout

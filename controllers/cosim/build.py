@@ -21,7 +21,7 @@ def fmu_is_stale(fmu: Path) -> bool:
     Returns
     -------
     bool
-        True if it is missing or older than build_fmu.py or any fmu_pendulum/**/*.py.
+        True if it is missing or older than build_fmu.py or any ``fmu_pendulum/**/*.py``.
     """
     if not fmu.exists():
         return True

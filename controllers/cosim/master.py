@@ -270,7 +270,7 @@ def _loop(plant, controller, ref, data, t0, h, substeps, record, measured, bar):
 
 # -- CSV -------------------------------------------------------------------------------------------
 def write_csv(path, data: np.ndarray, comments: list[str] | None = None):
-    """Write a structured array as CSV: `# ` comment lines, a header row, one row per record.
+    """Write a structured array as CSV: comment lines, a header row, one row per record.
 
     Values are written with repr(), which round-trips float64 exactly.
 
@@ -281,7 +281,7 @@ def write_csv(path, data: np.ndarray, comments: list[str] | None = None):
     data : ndarray
         Structured array whose first field is ``time``.
     comments : list of str, optional
-        Lines written first, each after ``# ``.
+        Lines written first, each after a ``#`` and a space.
     """
     names = data.dtype.names
     if names[0] != "time":
@@ -327,7 +327,7 @@ def read_csv_comments(path) -> list[str]:
     Returns
     -------
     list of str
-        Without the leading ``# ``.
+        Without the leading ``#`` and space.
     """
     with open(path) as fh:
         return [ln[2:].rstrip("\n") for ln in fh if ln.startswith("# ")]

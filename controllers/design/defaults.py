@@ -10,8 +10,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from fmu_pendulum.params import G_EARTH
-
 from .lqr import LQR
 from .pid import PID, bandwidth_from_torque_budget, place_pid
 from .shaped import ShapedLQR
@@ -37,6 +35,10 @@ def saturation_limit(props, factor: float = SATURATION_FACTOR) -> float:
         factor · m g ℓ [N m], with g = `fmu_pendulum.params.G_EARTH` if gravity is off (the
         actuator is sized the same).
     """
+    # imported here, not with the module: a master process must import the FMU's packaged copy of
+    # fmu_pendulum (when the FMU is instantiated) before anything of its own
+    from fmu_pendulum.params import G_EARTH
+
     g = props.g if props.g > 0 else G_EARTH
     return factor * props.mass * g * props.l_com
 

@@ -24,7 +24,7 @@ def bryson_weights(props, theta0: float, theta_ref: float, u_max: float, settle_
                    band: float):
     """Bryson's rule Q = diag(1/δθ², 1/ω², 1/z²), R = 1/δu² from the step and the torque budget.
 
-    The admissible sizes: δθ = |θ_ref − θ0| (the step itself), ω = the peak rate of a smooth
+    The admissible sizes: δθ = ``|θ_ref − θ0|`` (the step itself), ω = the peak rate of a smooth
     rest-to-rest move over the step in `settle_time` T (1.5 δθ/T), z = band·T (an error of the
     size of the settling band held for T: the integral is meant to remove small residuals, not
     to drive the step), δu = the torque margin left after the feed-forward.
@@ -81,7 +81,7 @@ class LQR:
     settle_time : float
         Settling time [s] of the default weights.
     band_fraction : float
-        Settling band as a fraction of |θ_ref − θ0| (2 %, the usual band); the integral runs
+        Settling band as a fraction of ``|θ_ref − θ0|`` (2 %, the usual band); the integral runs
         only inside it.
 
     Attributes

@@ -27,10 +27,10 @@ def margins(ctrl, n: int = 20_000) -> dict:
     Returns
     -------
     dict
-        ``stability_margin``: min |1 + L| [-] (the distance of the Nyquist curve to −1);
-        ``phase_margin_deg``: the smallest 180 − |∠L| over the gain crossovers |L| = 1 [deg];
-        ``gain_margin_db``: the upper gain margin 20 log10(1/|L|) at the phase crossovers with
-        |L| < 1 [dB] (inf if there is none).
+        ``stability_margin``: min ``|1 + L|`` [-] (the distance of the Nyquist curve to −1);
+        ``phase_margin_deg``: the smallest 180 − ``|∠L|`` over the gain crossovers
+        ``|L|`` = 1 [deg]; ``gain_margin_db``: the upper gain margin 20 log10(1/``|L|``) at the
+        phase crossovers with ``|L|`` < 1 [dB] (inf if there is none).
     """
     loop = ctrl.loop_at_input()
     w = np.logspace(-3, math.log10(math.pi / loop.dt), n)

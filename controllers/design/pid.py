@@ -96,7 +96,7 @@ def linearized_pendulum(props, theta_ref: float) -> control.TransferFunction:
 
 
 def place_pid(props, theta_ref: float, omega_c: float, n_filter: float = 10.0) -> PIDGains:
-    """PID gains placing the four closed-loop poles at a triple pole −ω_c and the filter pole −N ω_c.
+    """PID gains placing the closed-loop poles at a triple pole −ω_c and the filter pole −N ω_c.
 
     With the loop C(s)·1/(I s² + c), c = m g ℓ cos θ_ref, the closed-loop characteristic polynomial
     divided by I·Tf is
@@ -135,8 +135,8 @@ def place_pid(props, theta_ref: float, omega_c: float, n_filter: float = 10.0) -
 
 
 def bandwidth_from_torque_budget(props, theta0: float, theta_ref: float, u_max: float) -> float:
-    """Tuning rule for ω_c [rad/s]: the acceleration ω_c²·|Δθ| of a linear response of the step
-    size equals what the torque left over after holding gravity can give, (u_max − m g ℓ)/I.
+    """Tuning rule for ω_c [rad/s]: the acceleration ω_c²·``|Δθ|`` of a linear response of the
+    step size equals what the torque left over after holding gravity can give, (u_max − m g ℓ)/I.
 
     Faster would only saturate longer; slower wastes the torque the actuator has.
 
@@ -145,7 +145,7 @@ def bandwidth_from_torque_budget(props, theta0: float, theta_ref: float, u_max: 
     props : fmu_pendulum.rigid.RigidProperties
         The plant's m, I, ℓ and g.
     theta0, theta_ref : float
-        The step [rad]; its size |Δθ| sets the acceleration needed.
+        The step [rad]; its size ``|Δθ|`` sets the acceleration needed.
     u_max : float
         The actuator's limit [N m]; must exceed m g ℓ.
 

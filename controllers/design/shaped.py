@@ -1,9 +1,10 @@
 """Flexibility-aware LQR with a one-period moving-average input shaper on the torque.
 
 The design chosen for the flexible-link scene, and why:
+
 - The FEM body has no structural damping (the energy-momentum integrator keeps the elastic
   energy), so every mode the torque excites rings for ever; the residual vibration is set by the
-  torque's spectrum at the modes, |U(f_n)|, once the torque stops changing.
+  torque's spectrum at the modes, ``|U(f_n)|``, once the torque stops changing.
 - The shaper S(z) = Σ w_i z⁻ⁱ averages the commanded torque over one period T1 = 1/f1 of the
   first mode (the FMU's `f1`): a uniform distribution of impulses, the limit of ZV shapers. Its
   frequency response, sin(π f T1)/(π f T1) for the continuous average, vanishes at f1 (and 2f1,

@@ -1,10 +1,10 @@
-"""Flexible-scene parts of the experiment: tip metrics, design margins, open-loop FMU replay, checks.
+"""Flexible-scene parts of the experiment: tip metrics, design margins, FMU replay, checks.
 
 Residual tip vibration: over the final `RESIDUAL_WINDOW` seconds of the run (or a third of a
 shorter run; the hold, which must start after the 1e-3 rad settling time: `flex_checks` checks
-it), peak |δ − mean δ| and RMS (δ − mean δ) [m] of the recorded tip deflection δ. The mean is
-removed because a static deflection is not vibration. The peak tip deflection is max |δ| over the
-whole run.
+it), peak ``|δ − mean δ|`` and RMS (δ − mean δ) [m] of the recorded tip deflection δ. The mean
+is removed because a static deflection is not vibration. The peak tip deflection is max ``|δ|``
+over the whole run.
 """
 from __future__ import annotations
 
@@ -45,8 +45,8 @@ def tip_metrics(t, tip, window: float = RESIDUAL_WINDOW) -> dict:
     Returns
     -------
     dict
-        tip_peak: max |δ| over the run [m]; tip_residual, tip_residual_rms: peak |δ − mean| and
-        RMS over the window [m]; window_start [s].
+        tip_peak: max ``|δ|`` over the run [m]; tip_residual, tip_residual_rms: peak
+        ``|δ − mean|`` and RMS over the window [m]; window_start [s].
     """
     t, tip = np.asarray(t, float), np.asarray(tip, float)
     hold = t >= t[-1] - window - 1e-12
@@ -74,7 +74,7 @@ def replay_fmu(fmu, params: dict, data, h: float) -> dict:
     Returns
     -------
     dict
-        replay_theta: max |Δθ| [rad]; replay_tip: max |Δδ| [m] against the run.
+        replay_theta: max ``|Δθ|`` [rad]; replay_tip: max ``|Δδ|`` [m] against the run.
     """
     plant = FMUPlant(fmu, params, instance_name="pendulum_replay")
     plant.initialize(float(data["time"][0]))

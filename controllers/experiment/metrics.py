@@ -3,7 +3,8 @@
 Rise time, overshoot and settling time come from `control.step_info` applied to the response
 shifted to start at 0 with the step size as final value (so the 10–90 % rise and the 2 % band are
 relative to the commanded step, not to wherever the run happened to end). Steady-state error is
-the largest |θ − θ_ref| over the final hold window, which is stricter than the last sample alone.
+the largest ``|θ − θ_ref|`` over the final hold window, which is stricter than the last sample
+alone.
 """
 from __future__ import annotations
 
@@ -35,7 +36,8 @@ def step_metrics(t, theta, Mz, theta_ref: float, hold_window: float = 1.0,
     hold_window : float
         The final stretch [s] over which the steady-state error is taken.
     tol : float
-        Band [rad] for ``settling_time_tol``, the time after which |θ − θ_ref| ≤ tol for good.
+        Band [rad] for ``settling_time_tol``, the time after which ``|θ − θ_ref|`` ≤ tol for
+        good.
     settling_threshold : float
         Relative band of ``settling_time`` (2 %).
 
@@ -57,13 +59,7 @@ def step_metrics(t, theta, Mz, theta_ref: float, hold_window: float = 1.0,
         info = {"RiseTime": math.nan, "Overshoot": math.nan, "SettlingTime": math.nan}
     err = np.abs(theta - theta_ref)
     hold = t >= t[-1] - hold_window
-    outside = np.nonzero(err > tol)[0]
-    if len(outside) == 0:
-        t_tol = t[0]
-    elif outside[-1] == len(t) - 1:
-        t_tol = math.nan
-    else:
-        t_tol = t[outside[-1] + 1]
+    t_tol = _settled_at(t, err, tol)
     return {
         "rise_time": float(info["RiseTime"]),
         "overshoot": float(info["Overshoot"]),
@@ -72,6 +68,16 @@ def step_metrics(t, theta, Mz, theta_ref: float, hold_window: float = 1.0,
         "steady_state_error": float(err[hold].max()),
         "peak_torque": float(np.abs(Mz).max()),
     }
+
+
+def _settled_at(t, err, tol):
+    """The first time from which err <= tol for good (NaN if the last sample is outside)."""
+    outside = np.nonzero(err > tol)[0]
+    if len(outside) == 0:
+        return t[0]
+    if outside[-1] == len(t) - 1:
+        return math.nan
+    return t[outside[-1] + 1]
 
 
 def format_table(rows: list[tuple[str, dict]], extra: dict[str, str] | None = None) -> str:

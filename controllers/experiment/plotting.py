@@ -16,7 +16,7 @@ def _pyplot():
 
 
 def plot(runs, cfg, path: Path):
-    """The default figure: per controller θ, torque and |error| of the FEM and rigid loops.
+    """The default figure: per controller θ, torque and ``|error|`` of the FEM and rigid loops.
 
     Parameters
     ----------

@@ -214,7 +214,7 @@ def evaluate(run: ControllerRun, cfg: Config, theta0: float, omega0: float) -> d
     dict
         ``"fem"`` and ``"rigid"`` -> `step_metrics` of each completed loop; ``"fem"`` also has
         dev_theta [rad] and dev_Mz [N m] (max deviation FEM − rigid loop) and replay [rad]
-        (max |θ_replay − θ_FEM|).
+        (max ``|θ_replay − θ_FEM|``).
     """
     hold = min(1.0, 0.2 * cfg.duration)
     out = {}

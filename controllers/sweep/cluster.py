@@ -177,7 +177,7 @@ def _check_workers(client, log):
     trimmed = sorted({str(w.get("malloc_trim")) for w in envs.values() if w.get("malloc_trim")})
     if trimmed:
         log(f"warning: workers run with MALLOC_TRIM_THRESHOLD_={', '.join(trimmed)} (Dask's "
-            "Nanny default), which costs about 12 % CPU per run here; unset it in "
+            "Nanny default), which costs CPU in every run; unset it in "
             "distributed.nanny.pre-spawn-environ (see the README)")
     mine = code_digest()
     other = sorted({w["code"] for w in envs.values()} - {mine})
@@ -276,7 +276,7 @@ def code_digest() -> str:
     Returns
     -------
     str
-        12 hex digits of the sha256 over controllers/**/*.py (relative paths and contents).
+        12 hex digits of the sha256 over ``controllers/**/*.py`` (relative paths and contents).
     """
     import controllers
 
@@ -294,7 +294,8 @@ def worker_environment() -> dict:
     -------
     dict
         controllers: the folder it imports controllers from; code: `code_digest`; pid; threads:
-        the BLAS/OpenMP thread variables; malloc_trim: MALLOC_TRIM_THRESHOLD_ or None.
+        the BLAS/OpenMP thread variables; malloc_trim: the value of
+        ``MALLOC_TRIM_THRESHOLD_`` or None.
     """
     import controllers
 

@@ -13,6 +13,7 @@ and its key is a hash of everything that changes the result (not of `values`, wh
 repeats what is already in it), so re-running the same command finds the runs it already did.
 
 Names that can be set, swept or sampled:
+
 * any FMU parameter of the modelDescription (E [Pa], rho [kg/m3], r_head [m], maxh [m],
   fidelity, dt_max [s], ...), converted to the FMU variable's type;
 * the controller settings in CONTROLLER_SETTINGS: `controller` (pid or lqr), `gain_scale` (all

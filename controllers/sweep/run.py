@@ -1,26 +1,27 @@
 """One sweep run, executed in a worker process (or serially in the caller's process).
 
 `run_config(cfg, fmu_path)` designs the controller for the configuration (the experiment's
-default design, `controllers.design.defaults.make_controller`, then scaled by `gain_scale`), runs it in
-closed loop against the FMU and against the rigid ODE (same master, same m, I, ℓ read from the
-FMU), and returns one result row: the metrics of `controllers.experiment.run.evaluate`, the status and
-the wall time. It never raises for a failed run: an FMU that refuses (initialization with an
-invalid parameter, or a discarded step) gives status "discarded" with the FMU's message, any other
-exception "crashed" with the error.
+default design, `controllers.design.defaults.make_controller`, then scaled by `gain_scale`),
+runs it in closed loop against the FMU and against the rigid ODE (same master, same m, I, ℓ read
+from the FMU), and returns one result row: the metrics of `controllers.experiment.run.evaluate`,
+the status and the wall time. It never raises for a failed run: an FMU that refuses
+(initialization with an invalid parameter, or a discarded step) gives status "discarded" with
+the FMU's message, any other exception "crashed" with the error.
 
 FMU instances: each process keeps ONE instantiated FMU per FMU file (`_Slot`; per thread, and
-the command's workers have one thread) and reuses it for every run through fmi2Reset (terminate → reset → setupExperiment → parameters → initialization),
-the pattern of FMPy's parameter-variation example, so instantiation (loading the export library,
-starting the embedded model) is paid once per process. pythonfmu 0.7.0 implements fmi2Reset by
-re-creating the Python slave object, so every parameter is back at its start value and can be set
-again (tests/test_fmu_step_api.py checks the defaults after reset); tests/test_sweep.py checks that a reused instance gives the same bits as a fresh one. After
-a crash (an exception that may have left the instance in any state) and for a retry the instance
-is freed and a fresh one is made.
+the command's workers have one thread) and reuses it for every run through fmi2Reset (terminate
+→ reset → setupExperiment → parameters → initialization), the pattern of FMPy's
+parameter-variation example, so instantiation (loading the export library, starting the
+embedded model) is paid once per process. pythonfmu 0.7.0 implements fmi2Reset by re-creating
+the Python slave object, so every parameter is back at its start value and can be set again
+(tests/test_fmu_step_api.py checks the defaults after reset; tests/test_sweep.py that a reused
+instance gives the same bits as a fresh one). After a crash (an exception that may have left the
+instance in any state) and for a retry the instance is freed and a fresh one is made.
 
-The FMU file reaches a Dask worker through `controllers.sweep.cluster.FMUShipment`, a worker plugin that carries the FMU's
-bytes: the scheduler keeps it and hands it to every worker that joins, also one restarted after a
-crash, which writes it once into its local directory. The FMU is then extracted once per process
-(`controllers.cosim.fmi.extracted_copy`).
+The FMU file reaches a Dask worker through `controllers.sweep.cluster.FMUShipment`, a worker
+plugin that carries the FMU's bytes: the scheduler keeps it and hands it to every worker that
+joins, also one restarted after a crash, which writes it once into its local directory. The FMU
+is then extracted once per process (`controllers.cosim.fmi.extracted_copy`).
 """
 from __future__ import annotations
 
