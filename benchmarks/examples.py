@@ -1,7 +1,7 @@
 """Run the README's example commands and record what they print, for the numbers the README
 and the user guide quote.
 
-    python benchmarks/examples.py [--only main_job,flexible_link,sweep_example]
+    python benchmarks/examples.py [--only main_job,flexible_link,sweep_example,test_suite]
 
 Writes, per example, benchmarks/results/<name>.txt (machine and versions, then each command with
 its wall time and its output) and copies the figure the command draws to docs/figures/:
@@ -14,9 +14,11 @@ its wall time and its output) and copies the figure the command draws to docs/fi
                   benchmarks/results/flexible_link/ -> docs/figures/flexible_link.png
 - sweep_example:  the README's 84-run sweep on a 2-worker LocalCluster
                   -> docs/figures/sweep.png
+- test_suite:     python -m pytest -q, the README's second command without the install
 
-About 3-4 minutes on 2 idle cores. The outputs go to a temporary folder; the FMU is built once
-by the first command (dist/FEMPendulum.fmu, as the README's first command does).
+About 3-4 minutes on 2 idle cores; the test suite, run only when named in --only, about 8 more.
+The outputs go to a temporary folder; the main job builds dist/FEMPendulum.fmu first, as the
+README's first command does on a fresh clone.
 """
 from __future__ import annotations
 
@@ -57,6 +59,7 @@ def examples(tmp: Path) -> dict[str, list[tuple[list[str], Path | None]]]:
                                  "--sweep", "gain_scale=0.5:2:7", "--sweep", "sat_factor=1.5:4:6",
                                  "--fidelity", "reduced", "--t-end", "5", "--workers", "2",
                                  "--no-progress", "--out", str(tmp / "sweep")], tmp / "sweep")],
+        "test_suite": [(PY + ["-m", "pytest", "-q", "-p", "no:cacheprovider"], None)],
     }
 
 
@@ -99,13 +102,15 @@ def tip_growth(out: Path) -> str:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--only", default="", help="comma-separated subset of the examples")
+    ap.add_argument("--only", default="main_job,flexible_link,sweep_example",
+                    help="comma-separated subset of main_job, flexible_link, sweep_example, "
+                         "test_suite (default: all but test_suite)")
     args = ap.parse_args(argv)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     with tempfile.TemporaryDirectory(prefix="examples_") as tmpdir:
         tmp = Path(tmpdir)
         todo = examples(tmp)
-        names = [n for n in todo if not args.only or n in args.only.split(",")]
+        names = [n for n in todo if n in args.only.split(",")]
         for name in names:
             info = machine_info()
             lines = [f"# {name}: recorded by python benchmarks/examples.py", ""]
@@ -115,20 +120,26 @@ def main(argv=None):
                 t0 = time.perf_counter()
                 proc = subprocess.run(cmd, cwd=ROOT, env=env, text=True, capture_output=True)
                 wall = time.perf_counter() - t0
-                if proc.returncode != 0:
+                if proc.returncode != 0 and name != "test_suite":
                     raise SystemExit(f"{shown(cmd, tmp)} failed:\n{proc.stdout}\n{proc.stderr}")
+                output = proc.stdout
+                if name == "test_suite":  # the summary: failed tests by name, and the counts
+                    output = output[output.find("=== short test summary"):] \
+                        if "=== short test summary" in output else output.splitlines()[-1]
                 lines += ["", f"## {shown(cmd, tmp)}", "",
-                          f"wall {wall:.1f} s, load average (1 min) {load0:.2f} before and "
+                          f"exit status {proc.returncode}, wall {wall:.1f} s, load average (1 min) {load0:.2f} before and "
                           f"{os.getloadavg()[0]:.2f} after", "", "```",
-                          proc.stdout.replace(str(tmp), "<out>").rstrip(), "```"]
+                          output.replace(str(tmp), "<out>").replace(f"{ROOT}/", "").rstrip(),
+                          "```"]
                 if name == "sweep_example":
                     lines += ["", sweep_summary(out)]
                 elif "tipfb" in cmd:
                     lines += ["", tip_growth(out)]
             (RESULTS / f"{name}.txt").write_text("\n".join(lines) + "\n")
             print(f"wrote {RESULTS / (name + '.txt')}")
-            source, dest = FIGURE[name]
-            shutil.copyfile(tmp / source, FIGURES / dest)
+            if name in FIGURE:
+                source, dest = FIGURE[name]
+                shutil.copyfile(tmp / source, FIGURES / dest)
             if name == "flexible_link":
                 for run in ("soft_full", "soft_rigid"):
                     dest = RESULTS / "flexible_link" / f"{run}.csv"

@@ -6,6 +6,7 @@ Build: ``python -m sphinx -W -b html docs docs/_build/html`` (tests/test_docs.py
 """
 import os
 import re
+import shutil
 import sys
 
 DOCS = os.path.dirname(os.path.abspath(__file__))
@@ -27,7 +28,9 @@ root_doc = "index"
 exclude_patterns = ["_build"]
 templates_path = ["_templates"]
 
-# API reference: stub pages are generated into _autosummary/ (git-ignored) at every build.
+# API reference: stub pages are generated into _autosummary/ (git-ignored) at every build, from
+# scratch, so a module that was moved or removed leaves no stale page behind.
+shutil.rmtree(os.path.join(DOCS, "_autosummary"), ignore_errors=True)
 autosummary_generate = True
 autosummary_imported_members = False
 autodoc_default_options = {"members": True, "show-inheritance": True}
