@@ -4,8 +4,9 @@
 
 The package tree's *.py files are staged (no caches, no repository files), the slave module
 fmu_pendulum/fmu_slave.py becomes the FMU's entry module, the FMU's Python requirements go to
-resources/requirements.txt (what `pythonfmu deploy` installs into a host's Python), and the
-archive's file list is checked against what the FMU may contain before the path is printed:
+resources/requirements.txt (what `pythonfmu deploy` installs into a host's Python), the user
+guide's FMU page (docs/guide/fmu.rst, rendered by docutils) becomes documentation/index.html, and
+the archive's file list is checked against what the FMU may contain before the path is printed:
 every module the entry module reaches through package imports must be in it.
 """
 from __future__ import annotations
@@ -27,6 +28,7 @@ OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
 # the distributions the FMU's modules import (pythonfmu itself is embedded in the FMU); their
 # version specifiers are the project's own (pyproject.toml)
 FMU_REQUIREMENTS = ("ngsolve", "numpy", "scipy", "threadpoolctl")
+FMU_PAGE = HERE / "docs" / "guide" / "fmu.rst"
 
 
 def package_files() -> list[Path]:
@@ -46,12 +48,23 @@ def requirements() -> str:
     return "".join(specs[n] + "\n" for n in FMU_REQUIREMENTS)
 
 
+def documentation(folder: Path) -> Path:
+    """documentation/index.html of the FMU (FMI 2.0 section 2.2.3): the guide's FMU page."""
+    from docutils.core import publish_string
+    html = publish_string(FMU_PAGE.read_text(), source_path=str(FMU_PAGE), writer_name="html5",
+                          settings_overrides={"halt_level": 2, "report_level": 2,
+                                              "embed_stylesheet": True})
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "index.html").write_bytes(html)
+    return folder
+
+
 def expected_files() -> set[str]:
     """Every path the .fmu must hold: the package, its entry module, pythonfmu, binaries."""
     import pythonfmu
     pyfmu = Path(pythonfmu.__file__).parent
     files = {"modelDescription.xml", "resources/slavemodule.txt", f"resources/{SLAVE}",
-             "resources/requirements.txt"}
+             "resources/requirements.txt", "documentation/index.html"}
     files |= {f"resources/fmu_pendulum/{p.as_posix()}" for p in package_files()
               if p.as_posix() != SLAVE}
     files |= {f"resources/pythonfmu/{p.name}" for p in pyfmu.glob("*.py")}
@@ -128,7 +141,9 @@ def build(dest: Path | str = HERE / "dist") -> Path:
         req.write_text(requirements())
         # passing the script's own folder makes pythonfmu ship it as resources/fmu_pendulum/
         fmu = FmuBuilder.build_FMU(stage / SLAVE, dest=dest / f"{MODEL}.fmu",
-                                   project_files=[stage, req], **OPTIONS)
+                                   project_files=[stage, req],
+                                   documentation_folder=documentation(Path(tmp) / "documentation"),
+                                   **OPTIONS)
     with zipfile.ZipFile(fmu) as z:
         names = set(z.namelist())
     expected = expected_files()

@@ -120,7 +120,7 @@ def _run(script: str, args: list[str], cwd: str) -> dict:
     if not lines:
         raise RuntimeError(f"benchmark process failed (rc {proc.returncode}):\n"
                            f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
-    if proc.returncode != 0:  # see docs/fmu.md: exit-time abort after freeInstance
+    if proc.returncode != 0:  # the exit-time abort (docs/guide/fmu.rst) after freeInstance
         print(f"  note: process exited with rc {proc.returncode} after reporting", flush=True)
     return json.loads(lines[-1][2:])
 

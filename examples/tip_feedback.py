@@ -6,7 +6,7 @@ tip-deflection estimator and integral action.
 runs it in the experiment of `controllers.experiment` (every option of that command applies; the
 designs offered are the experiment's plus ``tipfb``). It was rejected for the flexible link: in
 the FEM loop the measured tip deflection also carries the higher, undamped modes, which the
-non-collocated feedback destabilises (spillover; README, "Flexible-link experiment", where its
+non-collocated feedback destabilises (spillover; docs/guide/flexible_link.md, where its
 measured run is the last row of the table). The chosen design is the shaped LQR,
 `controllers.design.shaped`.
 

@@ -1,7 +1,7 @@
 """The registry of model fidelities behind the FMU, with their defaults and output codes.
 
 `make_model(fidelity, params, theta0, omega0, options)` returns an object with the protocol the
-FMU slave relies on (and nothing else):
+FMU slave relies on (and nothing else)::
 
     advance(Mz, H, dt_max)   Mz [N m] held over H [s], split into equal internal steps landing on
                              t + H by the one rule of `stepping.internal_steps` (⌈H/dt_max⌉,

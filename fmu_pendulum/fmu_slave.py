@@ -3,7 +3,7 @@
 Deliberately thin: parameters are collected, the model is built once in
 exit_initialization_mode (when parameters are final), each doStep is one `model.advance`.
 
-How pythonfmu 0.7.0 maps Python to FMI statuses (read from its export library, see docs/fmu.md):
+How pythonfmu 0.7.0 maps Python to FMI statuses (read from its export library, the guide's FMU page):
 an exception escaping any slave method becomes fmi2Fatal; `do_step` returning False becomes
 fmi2Discard; the return values of exit_initialization_mode, _set_fmu_state and the setters are
 ignored (always fmi2OK). Therefore nothing here lets an exception escape: user errors are logged

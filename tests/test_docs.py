@@ -194,7 +194,9 @@ def quick_variant(command: str) -> list[str] | None:
     assert words[0] == "python", command
     if words[1] == "-m":  # the module's own parser must accept the arguments as written
         module, args = words[2], words[3:]
-        return [sys.executable, "-c", f"import sys, {module} as m; "
+        return [sys.executable, "-c", "import importlib\n"
+                f"try:\n    m = importlib.import_module('{module}.cli')\n"
+                f"except ModuleNotFoundError:\n    m = importlib.import_module('{module}')\n"
                 f"m.build_parser().parse_args({args!r}); print('usage ok')"]
     return [sys.executable, *words[1:2], "--help"]
 

@@ -53,7 +53,7 @@ def test_tip_deflection_of_full_and_reduced_agree_in_a_swing():
     peak = np.max(np.abs(tips[:, 0]))
     assert 3e-5 < peak < 7e-5                      # measured 4.9e-5 m
     # measured 0.154 of the peak with the stiffened 8-mode model on the rod-width mesh (0.091
-    # before): the phase of the undamped first-mode vibration (docs/reduced.md)
+    # before): the phase of the undamped first-mode vibration (docs/guide/fidelities.md)
     assert np.max(np.abs(tips[:, 0] - tips[:, 1])) <= 0.23 * peak
 
 

@@ -48,7 +48,7 @@ def test_constant_torque_matches_rigid_reference(fmu_path, fidelity):
     """Mz = 0.2 N m with gravity for 0.3 s vs the rigid ODE of the same mesh.
 
     The difference is the elastic correction plus the time error of dt=0.01 (the reduced model
-    has the same elastic correction, docs/reduced.md, and a smaller time error). Measured over
+    has the same elastic correction, docs/guide/fidelities.md, and a smaller time error). Measured over
     the 0.3 s at maxh=0.06: max |Δθ| 5.4e-7 rad (full), 2.7e-7 (reduced); max |Δω| 1.8e-6 and
     1.4e-6 rad/s. Deterministic discretization errors: bounds ~1.8x that (were 2e-6 / 2e-5).
     """

@@ -48,10 +48,14 @@ def test_archive_holds_only_the_package_pythonfmu_and_binaries(fmu_path):
     allowed = ("resources/fmu_pendulum/", "resources/pythonfmu/", "binaries/")
     extra = [n for n in names if not n.startswith(allowed)
              and n not in ("modelDescription.xml", "resources/slavemodule.txt",
-                           "resources/fmu_slave.py", "resources/requirements.txt")]
+                           "resources/fmu_slave.py", "resources/requirements.txt",
+                           "documentation/index.html")]
     assert extra == []
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
     assert not [n for n in names if n.startswith("resources/") and not n.endswith((".py", ".txt"))]
+    with zipfile.ZipFile(fmu_path) as z:   # FMI 2.0 2.2.3: the FMU's documentation entry point
+        page = z.read("documentation/index.html").decode()
+    assert page.startswith("<!DOCTYPE html>") and "fidelity" in page and "Mz" in page
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)

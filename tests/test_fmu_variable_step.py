@@ -5,7 +5,7 @@ error 3.8e-4 rad at one internal step of 0.1, 3.0e-5 at 0.05, 2.0e-6 at 0.025, 5
 i.e. 4th order (ratios 12.5, 15). The tolerances below are derived from that convergence in
 the test itself rather than fixed numbers. The Richardson bound assumes one clean 4th-order
 error term, which holds for the full model's composition; the reduced model (Strang splitting
-around a sub-stepped Yoshida rigid flow, θ error ≤ 3e-7 rad up to 0.1 s steps, docs/reduced.md)
+around a sub-stepped Yoshida rigid flow, θ error ≤ 3e-7 rad up to 0.1 s steps, docs/guide/fidelities.md)
 and the rigid ODE (adaptive DOP853) have no such single-order error, so for them only the
 splitting checks (same internal steps, irregular steps) run.
 """
@@ -65,7 +65,7 @@ def test_irregular_steps_stay_within_the_uniform_error(fmu_path, fidelity):
         # ~1 kHz modes; measured uniform 0.01/0.008/0.0065/0.005: 2.0e-10, 2.4e-10, 1.4e-9,
         # 5.8e-11 rad) and changing the step size costs more (measured 8.6e-9 here): bounded
         # by 2.3x the measured 8.6e-9 (deterministic; was 5e-8, 3x its documented θ error at
-        # 10 ms steps, 1.6e-8 rad, docs/reduced.md)
+        # 10 ms steps, 1.6e-8 rad, docs/guide/fidelities.md)
         assert abs(irr - ref) <= 2e-8
     elif fidelity == "rigid":
         assert abs(irr - ref) <= 3e-17

@@ -2,7 +2,7 @@
 
 Coarse mesh (maxh 0.06, 1882 dofs) and the very_soft body (E = 1e7, first mode 6.5 Hz) so that
 the preload effects are large: the hanging tension stiffens the first mode by ~20 %.
-Bounds are the measured values (docs/reduced.md) with the stated margins."""
+Bounds are the measured values (docs/guide/fidelities.md) with the stated margins."""
 import hashlib
 import math
 import subprocess

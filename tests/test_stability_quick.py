@@ -5,7 +5,7 @@ Same worker and same pass/fail rule as the suite, shortened horizons, coarse mes
 conservation and Newton robustness are properties of the time scheme, and the coarse mesh has
 the same material and the same rigid-body motion (work_precision shows θ is mesh-insensitive to
 ~1e-6 rad; the full suite runs the swing, spin-up, torque-step and communication-step cases on
-the default mesh, see docs/benchmarks.md). Each case costs 1–5 s.
+the default mesh, see docs/guide/benchmarks.md). Each case costs 1–5 s.
 
 The suite's own bounds (ENERGY_TOL 1e-4, MOMENTUM_TOL 1e-6, theta_rigid_tol 1e-3 … 1e-2) are
 requirement limits; on top of them each test bounds what was measured here (2026-12-15, maxh

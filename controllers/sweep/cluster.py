@@ -20,7 +20,7 @@ PRELOAD = ("controllers.experiment.run", "controllers.sweep.run")
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 # Dask's Nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which also switches off glibc's
 # adaptive mmap threshold: every array above 128 KiB is then mmap'ed and unmapped again, which
-# costs CPU in every run (README, "Sweeps on Dask"). Workers started here run with glibc's
+# costs CPU in every run (the guide's sweeps page). Workers started here run with glibc's
 # defaults, like the serial baseline.
 NANNY_MALLOC_TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
 # Background work of each worker that only feeds the dashboard (off) or guards memory limits a

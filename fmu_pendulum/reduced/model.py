@@ -29,6 +29,7 @@ Time step (one of size h, torque held; `flows`): Strang splitting E(h/2) ∘ R(h
      stiffening of `stiffening`) diagonalized (eigh, m × m) and propagated exactly
      with the force f (slow loads, Coriolis) held over the half step, so no mode is amplified
      or phase-distorted at any Ω h and a constant load gives the exact static deflection.
+
 The preload terms enter the Lagrangian too (inertia I(q) − qᵀD_c q, gravity potential
 + ½qᵀ(sin θ D_x + cos θ D_y)q). Validity (`validity`): `deflection_ratio`, `validity_margin`,
 `spin_limit`; a body whose static deflection under gravity exceeds 5 % of its length is refused
@@ -301,7 +302,7 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         if not (math.isfinite(th1) and math.isfinite(L1) and math.isfinite(y2.sum())):
             raise ReducedStepFailure(f"non-finite state after a step of {dt!r} s with Mz={Mz!r}")
         # the body-frame elasticity is linearized: its measured error grows with the deflection
-        # ratio ε and with ω/Ω₁ (docs/reduced.md); beyond the validated range the step is refused
+        # ratio ε and with ω/Ω₁ (`validity`); beyond the validated range the step is refused
         omega = L1 / self._I0
         if self.validity_margin(omega, Mz) < 0.0:
             raise ReducedStepFailure(
