@@ -9,8 +9,9 @@ its wall time and its output) and copies the figure the command draws to docs/fi
 - main_job:       python -m controllers.experiment --rebuild (the steel PID and LQR, full FEM in
                   the loop; the FMU built first, as on a fresh clone)
                   -> docs/figures/closed_loop.png
-- flexible_link:  python -m controllers.experiment --scene soft, the same on the rigid fidelity,
-                  and the rejected tip-feedback design for 2 s; the two CSVs to
+- flexible_link:  python -m controllers.experiment --scene soft (the damped soft link), the same
+                  on the rigid fidelity and undamped, and the rejected tip-feedback design
+                  (examples/tip_feedback.py) for 2 s; the three CSVs to
                   benchmarks/results/flexible_link/ -> docs/figures/flexible_link.png
 - sweep_example:  the README's 84-run sweep on a 2-worker LocalCluster
                   -> docs/figures/sweep.png
@@ -33,7 +34,10 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import ROOT, RESULTS, machine_info  # noqa: E402
+from common import ROOT, RESULTS, header_lines, parse, result_header, seal  # noqa: E402
+
+OUTPUTS = ("main_job.txt", "flexible_link.txt", "flexible_link/*.csv", "sweep_example.txt",
+           "test_suite.txt")
 
 FIGURES = ROOT / "docs" / "figures"
 PY = [sys.executable]
@@ -52,8 +56,11 @@ def examples(tmp: Path) -> dict[str, list[tuple[list[str], Path | None]]]:
             (exp + ["--scene", "soft", "--out", str(tmp / "soft_full")], tmp / "soft_full"),
             (exp + ["--scene", "soft", "--fidelity", "rigid", "--out", str(tmp / "soft_rigid")],
              tmp / "soft_rigid"),
-            (exp + ["--scene", "soft", "--controller", "tipfb", "--duration", "2", "--no-replay",
-                    "--no-plot", "--out", str(tmp / "soft_tipfb")], tmp / "soft_tipfb"),
+            (exp + ["--scene", "soft", "--param", "damping_ratio=0", "--out",
+                    str(tmp / "soft_undamped")], tmp / "soft_undamped"),
+            (PY + ["examples/tip_feedback.py", "--no-progress", "--scene", "soft",
+                   "--controller", "tipfb", "--duration", "2", "--no-replay", "--no-plot",
+                   "--out", str(tmp / "soft_tipfb")], tmp / "soft_tipfb"),
         ],
         "sweep_example": [(PY + ["-m", "controllers.sweep", "--controller", "pid,lqr",
                                  "--sweep", "gain_scale=0.5:2:7", "--sweep", "sat_factor=1.5:4:6",
@@ -88,7 +95,7 @@ def tip_growth(out: Path) -> str:
     """Peak-to-peak tip deflection per 0.1 s and the spectrum's peak after 0.5 s of the
     tip-feedback run: whether the higher modes grow (spillover)."""
     import numpy as np
-    from controllers.master import read_csv
+    from controllers.cosim.master import read_csv
     data = read_csv(out / "closed_loop.csv")
     t, tip = data["time"], data["tipfb_fem_tip_deflection"]
     spans = [f"{a:.1f} s {np.ptp(tip[(t >= a - 1e-9) & (t < a + 0.1 - 1e-9)]):.2e}"
@@ -105,16 +112,15 @@ def main(argv=None):
     ap.add_argument("--only", default="main_job,flexible_link,sweep_example",
                     help="comma-separated subset of main_job, flexible_link, sweep_example, "
                          "test_suite (default: all but test_suite)")
-    args = ap.parse_args(argv)
+    args = parse(ap, argv)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     with tempfile.TemporaryDirectory(prefix="examples_") as tmpdir:
         tmp = Path(tmpdir)
         todo = examples(tmp)
         names = [n for n in todo if n in args.only.split(",")]
         for name in names:
-            info = machine_info()
-            lines = [f"# {name}: recorded by python benchmarks/examples.py", ""]
-            lines += [f"- {k}: {v}" for k, v in info.items() if k != "memory_probe"]
+            info = result_header("examples", example=name)
+            lines = [f"{name}: recorded by python -m benchmarks examples"]
             for cmd, out in todo[name]:
                 load0 = os.getloadavg()[0]
                 t0 = time.perf_counter()
@@ -135,16 +141,19 @@ def main(argv=None):
                     lines += ["", sweep_summary(out)]
                 elif "tipfb" in cmd:
                     lines += ["", tip_growth(out)]
-            (RESULTS / f"{name}.txt").write_text("\n".join(lines) + "\n")
+            info = seal(info)
+            (RESULTS / f"{name}.txt").write_text("\n".join(header_lines(info)) + "\n\n"
+                                                 + "\n".join(lines) + "\n")
             print(f"wrote {RESULTS / (name + '.txt')}")
             if name in FIGURE:
                 source, dest = FIGURE[name]
                 shutil.copyfile(tmp / source, FIGURES / dest)
             if name == "flexible_link":
-                for run in ("soft_full", "soft_rigid"):
+                for run in ("soft_full", "soft_rigid", "soft_undamped"):
                     dest = RESULTS / "flexible_link" / f"{run}.csv"
                     dest.parent.mkdir(parents=True, exist_ok=True)
-                    shutil.copyfile(tmp / run / "closed_loop.csv", dest)
+                    dest.write_text("\n".join(header_lines(info)) + "\n"
+                                    + (tmp / run / "closed_loop.csv").read_text())
 
 
 if __name__ == "__main__":
