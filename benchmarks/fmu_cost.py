@@ -117,11 +117,9 @@ def _run(script: str, args: list[str], cwd: str) -> dict:
     proc = subprocess.run([sys.executable, "-c", textwrap.dedent(script), *args], cwd=cwd,
                           capture_output=True, text=True, timeout=1800)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@")]
-    if not lines:
+    if not lines or proc.returncode != 0:
         raise RuntimeError(f"benchmark process failed (rc {proc.returncode}):\n"
                            f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
-    if proc.returncode != 0:  # the exit-time abort (docs/guide/fmu.rst) after freeInstance
-        print(f"  note: process exited with rc {proc.returncode} after reporting", flush=True)
     return json.loads(lines[-1][2:])
 
 

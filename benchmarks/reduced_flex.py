@@ -155,5 +155,5 @@ if __name__ == "__main__":
         out = job_build(a[1]) if a[0] == "build" else job_run(a[1], a[2])
         out["source_hash"] = source_hash()
         print(json.dumps(out))
-        os._exit(0)
-    main()
+    else:
+        main()

@@ -221,7 +221,4 @@ def write_markdown(path: Path, rows, header, diffs, best_s, best_d):
 
 
 if __name__ == "__main__":
-    status = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)  # the serial sweep loaded the FMU here: skip pythonfmu's exit-time abort
+    sys.exit(main())

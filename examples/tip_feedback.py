@@ -34,7 +34,6 @@ u_margin and δ'_max = Ω₁ δ_max.
 from __future__ import annotations
 
 import math
-import os
 import sys
 from pathlib import Path
 
@@ -187,7 +186,4 @@ TIP_FEEDBACK = Design("tipfb", "LQR with tip-deflection feedback (rejected: unst
 if __name__ == "__main__":
     from controllers.experiment.cli import main
 
-    status = main(designs={**DESIGNS, TIP_FEEDBACK.name: TIP_FEEDBACK})
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)  # as python -m controllers.experiment: no interpreter teardown
+    sys.exit(main(designs={**DESIGNS, TIP_FEEDBACK.name: TIP_FEEDBACK}))

@@ -23,6 +23,11 @@ from fmu_pendulum.errors import StepFailure
 from fmu_pendulum.full.options import SolverOptions
 from fmu_pendulum.full.schemes import SCHEMES
 from fmu_pendulum.params import PendulumParams
+from fmu_pendulum import pythonfmu_fixes
+
+# pythonfmu 0.7.0 re-executes this module per instantiation and then drops a reference to its
+# __dict__ it does not own: take it back (pythonfmu_fixes)
+pythonfmu_fixes.compensate_reexecution(globals(), locals())
 
 # every fidelity's modules are imported when the FMU is instantiated, not when a model is built:
 # a host may delete the extracted copy the package came from in between (fmpy.simulate_fmu
@@ -115,6 +120,10 @@ class FEMPendulum(Fmi2Slave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.01)
 
     def __init__(self, **kwargs):
+        # pythonfmu 0.7.0 workarounds: free the slave objects it dropped at reset/free, and
+        # release its export library's state before the C exit handlers (pythonfmu_fixes)
+        pythonfmu_fixes.collect_dropped(self)
+        pythonfmu_fixes.release_at_exit(kwargs.get("resources"))
         super().__init__(**kwargs)
         self.par = {name: spec[1] for name, spec in PARAMETERS.items()}
         self.Mz = 0.0

@@ -98,8 +98,9 @@ def _slot_for(fmu_path: str) -> _Slot:
 def release_process_fmu(fmu_path) -> None:
     """Free this process's instance of fmu_path and delete the copy it extracted.
 
-    Only for a process about to end (the command's --serial mode, which leaves with os._exit and
-    so skips the atexit clean-up of `controllers.cosim.fmi.extracted_copy`).
+    Only for a process about to end (the command's --serial mode): the FMU is freed before the
+    interpreter shuts down, and the folder is gone even if the process is killed before the
+    atexit clean-up of `controllers.cosim.fmi.extracted_copy`.
 
     Parameters
     ----------

@@ -6,9 +6,11 @@ is the pivot at the origin, and the pendulum hangs downward (−y) at θ = 0.
 """
 from __future__ import annotations
 
+import functools
 import math
+import threading
 
-from netgen.occ import Axis, Circle, Glue, MoveTo, OCCGeometry, Y
+from netgen.occ import Axis, Circle, Glue, MoveTo, OCCGeometry, ResetGlobalShapeProperties, Y
 from ngsolve import Mesh
 
 from ..params import PendulumParams
@@ -16,8 +18,27 @@ from ..sizing import MeshSizes, local_sizes
 
 HINGE = "rotation"
 MATERIAL = "pendulum"
+_MESHING = threading.Lock()  # one make_mesh at a time uses netgen's shape-property table
 
 
+def _clears_shape_properties(build):
+    """netgen keeps the maxh and names set on OCC shapes in a process-global table until
+    ResetGlobalShapeProperties: it grew the live memory by about 45 KB per mesh for the life of
+    the process (an FMU builds its mesh again at every fmi2Reset). The mesh keeps what it needs,
+    so the table is cleared after each build; properties set on other OCC shapes of this process
+    before a make_mesh call are lost."""
+    @functools.wraps(build)
+    def wrapper(*args, **kwargs):
+        with _MESHING:
+            try:
+                return build(*args, **kwargs)
+            finally:
+                ResetGlobalShapeProperties()
+    return wrapper
+
+
+
+@_clears_shape_properties
 def make_mesh(p: PendulumParams, sizes: MeshSizes | None = None) -> Mesh:
     """Curved mesh of order ``p.order`` with the local sizes of `sizing.local_sizes` [m].
 
