@@ -60,9 +60,12 @@ PARAMETERS = {
     "r_hole": (Real, _P.r_hole, "m", "radius of the hole in the head"),
     "r_head": (Real, _P.r_head, "m", "outer radius of the head"),
     "l_center": (Real, _P.l_center, "m", "pivot to head centre"),
+    "damping_ratio": (Real, _P.damping_ratio, None, "structural damping: damping ratio of the "
+                      "first elastic mode, in [0, 1]; stiffness-proportional (Kelvin-Voigt), so "
+                      "higher modes are damped harder (0: undamped)"),
 }
 GEOMETRY_MATERIAL = ("gravity", "follower", "g", "maxh", "order", "max_dofs", "E", "nu", "rho",
-                     "thickness", "r_rod", "r_hole", "r_head", "l_center")
+                     "thickness", "damping_ratio", "r_rod", "r_hole", "r_head", "l_center")
 # lazy outputs: computed on the first read after a state change, nothing otherwise
 LAZY = {
     "alpha": ("rad/s2", "angular acceleration at the held torque",
@@ -78,6 +81,9 @@ LAZY = {
                     "below the hinge: half the difference of the axial Green-Lagrange strains, "
                     "positive when the +x face (body frame) is stretched (rigid: 0)",
                     lambda m: m.root_strain()),
+    "energy_dissipated": ("J", "energy the structural damping dissipated since the start "
+                          "(energy + energy_dissipated - the drive's work is conserved)",
+                          lambda m: m.energy()["dissipated"]),
 }
 # mass properties of the FMU's mesh (calculated parameters, fixed once the parameters are):
 # what a model-based controller needs for the rigid model m, I, ℓ of exactly this body
@@ -92,6 +98,8 @@ MODAL_PROPERTIES = {
     "f1": ("Hz", "first elastic frequency of the pinned body (rigid fidelity: +inf)"),
     "tip_compliance": ("m/(N.m)", "quasi-static tip deflection of the first mode per unit hinge "
                        "torque (rigid fidelity: 0)"),
+    "damping_beta": ("s", "factor beta of the stiffness-proportional damping: mode i has the "
+                     "damping ratio beta * 2 pi f_i / 2 (rigid fidelity: 0)"),
 }
 # unit name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
 UNITS = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},

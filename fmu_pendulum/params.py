@@ -21,6 +21,7 @@ from dataclasses import dataclass, fields, replace
 from .sizing import MAX_ORDER, estimate
 
 G_EARTH = 9.81  # [m/s^2], the tutorial's value
+MAX_DAMPING_RATIO = 1.0  # critical damping of the first mode
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,11 @@ class PendulumParams:
     E, nu, rho, thickness : float
         Young's modulus [Pa], Poisson ratio [-], density [kg/m³], out-of-plane thickness h [m]
         of the compressible Neo-Hookean material in plane stress.
+    damping_ratio : float
+        Structural damping: the damping ratio ζ₁ [-] of the first elastic mode, in [0, 1]. The
+        damping is Kelvin–Voigt on the rate of the Green–Lagrange strain, proportional to the
+        stiffness (`body.damping`), so mode i gets ζᵢ = ζ₁ Ωᵢ/Ω₁. 0 (default): undamped, the
+        tutorial's physics.
     gravity : bool
         With False no gravity term is assembled at all.
     follower : bool
@@ -64,6 +70,7 @@ class PendulumParams:
     nu: float = 0.3           # Poisson ratio [-]
     rho: float = 7800.0       # density [kg/m^3]
     thickness: float = 0.01   # out-of-plane thickness h [m]
+    damping_ratio: float = 0.0  # ζ₁ of the first elastic mode [-] (body.damping)
     # scene
     gravity: bool = True      # with False no gravity term is assembled at all
     follower: bool = True     # follower traction (cof(F) N) or fixed reference direction
@@ -83,6 +90,9 @@ class PendulumParams:
                 raise ValueError(f"parameter {name} must be > 0, got {getattr(self, name)!r}")
         if self.g < 0:
             raise ValueError(f"parameter g must be >= 0, got {self.g!r}")
+        if not 0.0 <= self.damping_ratio <= MAX_DAMPING_RATIO:
+            raise ValueError(f"parameter damping_ratio must lie in [0, {MAX_DAMPING_RATIO:g}] (the "
+                             f"first mode's damping ratio), got {self.damping_ratio!r}")
         if int(self.order) != self.order or self.order < 1:
             raise ValueError(f"parameter order must be an integer >= 1, got {self.order!r}")
         if self.order > MAX_ORDER:

@@ -209,11 +209,12 @@ class RigidFidelity(SteppedModel):
         return float(self.rigid.alpha(self.theta, self._Mz_last))
 
     def energy(self) -> dict:
-        """Kinetic, strain (0), gravity and total energy [J], and the drive's work [J]."""
+        """Kinetic, strain (0), gravity and total energy [J], the drive's work [J] and the
+        dissipated energy (0: a rigid body has nothing to damp)."""
         kin = 0.5 * self.rigid.inertia * self.omega ** 2
         total = float(self.rigid.energy(self.theta, self.omega))
         return {"kinetic": kin, "strain": 0.0, "gravity": total - kin, "total": total,
-                "work": self._work}
+                "work": self._work, "dissipated": 0.0}
 
     def max_von_mises(self) -> float:
         """A rigid body has no stress: NaN."""

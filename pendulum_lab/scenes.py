@@ -45,6 +45,23 @@ BODIES = {
     "slender": ({"r_rod": 0.004}, 1.0),
     "slender_2mm": ({"r_rod": 0.002}, 1.0),
 }
+# The damped variants (``<body>_damped[_torque|_hold]``): the body's material damping ratio ζ₁
+# (`fmu_pendulum.body.damping`: continuous metal structures 2-4 %, polymers and natural rubber
+# 2.5-7.5 %, NBR and silicone 5-15 %), and loads a controller would put on such a link: the
+# square wave's amplitude and the hold angle at most those whose quasi-static root strain is 1 %
+# (`pendulum_lab.loads.quasi_static_root_strain`; ±2 N m folds the E = 1e7 rod and holding it
+# horizontal strains its root by 9.7 %).
+DAMPED_BODIES = {
+    "steel": {"damping_ratio": 0.02},
+    "soft": {"E": 1e8, "damping_ratio": 0.05},
+    "very_soft": {"E": 1e7, "damping_ratio": 0.10},
+    "slender": {"r_rod": 0.004, "damping_ratio": 0.02},
+    "slender_2mm": {"r_rod": 0.002, "damping_ratio": 0.02},
+}
+DAMPED_TORQUE = {"steel": 2.0, "soft": 1.92, "very_soft": 0.192, "slender": 2.0,
+                 "slender_2mm": 2.0}                      # square-wave amplitude [N m]
+DAMPED_HOLD = {"steel": math.pi / 2, "soft": math.pi / 2, "very_soft": 0.103,
+               "slender": math.pi / 2, "slender_2mm": math.pi / 2}   # hold angle [rad]
 
 
 def square_wave(t: float) -> float:
@@ -147,8 +164,8 @@ class Scene:
     theta0, omega0 : float
         Initial angle [rad] and rate [rad/s] (experiment scenes start from the FMU's).
     torque : callable, str or None
-        Open-loop drive torque(t [s]) -> Mz [N m], held over each step; ``"hold"`` for `hold_law`;
-        None for the experiment scenes (a controller drives them).
+        Open-loop drive torque(t [s]) -> Mz [N m], held over each step; ``"hold"`` for `hold_law`
+        at θ0; None for the experiment scenes (a controller drives them).
     t_end : float
         Horizon [s].
     h : float or None
@@ -182,7 +199,7 @@ class Scene:
             law(θ [rad], ω [rad/s], t [s]) -> Mz [N m].
         """
         if self.torque == "hold":
-            return hold_law(props)
+            return hold_law(props, self.theta0)
         if not callable(self.torque):
             raise ValueError(f"scene {self.group}/{self.name} has no open-loop drive")
         torque = self.torque
@@ -301,8 +318,43 @@ def _flexible_scenes() -> list[Scene]:
     return out
 
 
+def _damped_scenes() -> list[Scene]:
+    out = []
+    for body, over in DAMPED_BODIES.items():
+        p, t_end, amp = dict(over, gravity=True), BODIES[body][1], DAMPED_TORQUE[body]
+        name = body + "_damped"
+        out += [
+            Scene("flexible", name, f"{body} {over} released from π/2", p, math.pi / 2, 0.0,
+                  zero, t_end, H),
+            Scene("flexible", name + "_torque", f"{body} {over} under ±{amp:g} N m at 1 Hz "
+                  "from rest", p, 0.0, 0.0, scaled_square_wave(amp), t_end, H),
+            Scene("flexible", name + "_hold", f"{body} {over} held at {DAMPED_HOLD[body]:.4g} "
+                  "rad from rest there", p, DAMPED_HOLD[body], 0.0, "hold", t_end, H),
+        ]
+    return out
+
+
+def scaled_square_wave(amplitude: float) -> Callable[[float], float]:
+    """The square wave of `square_wave` with another amplitude.
+
+    Parameters
+    ----------
+    amplitude : float
+        [N m].
+
+    Returns
+    -------
+    callable
+        torque(t [s]) -> ±amplitude [N m], + in the first half of each 1 s period.
+    """
+    def torque(t):
+        return amplitude if math.fmod(t, 1.0) < 0.5 - 1e-12 else -amplitude
+    return torque
+
+
 def _experiment_scenes() -> list[Scene]:
-    soft = ("flexible link: E = 1e8 Pa (f1 = 20.7 Hz), gravity off (a horizontal arm), 0 -> 0.2 "
+    soft = ("flexible link: E = 1e8 Pa (f1 = 20.7 Hz) damped at 5 % (a polymer; --param "
+            "damping_ratio=0 for the undamped body), gravity off (a horizontal arm), 0 -> 0.2 "
             "rad in 3 s, saturation 1 N m, LQR designed to settle in 0.5 s (rigid closed-loop "
             "poles 17 rad/s = 2.7 Hz, the mode within a decade), sampled at 400 Hz (step 0.0025 "
             "s: the first four modes, up to 172 Hz, below Nyquist); rigid LQR against the shaped "
@@ -310,14 +362,17 @@ def _experiment_scenes() -> list[Scene]:
     return [
         Scene("experiment", "steel", "the default experiment: steel, gravity, 0 -> pi/2 in 5 s, "
               "PID and LQR", t_end=5.0, h=0.01, loop=ClosedLoop()),
-        Scene("experiment", "soft", soft, {"E": 1e8, "gravity": False, "maxh": 0.06},
+        Scene("experiment", "soft", soft,
+              {"E": 1e8, "gravity": False, "maxh": 0.06,
+               "damping_ratio": DAMPED_BODIES["soft"]["damping_ratio"]},
               t_end=3.0, h=0.0025,
               loop=ClosedLoop(setpoint=0.2, controllers=("lqr", "shaped"), u_max=1.0,
                               settle_time=0.5, flexible=True)),
     ]
 
 
-SCENES = SceneRegistry([*_basic_scenes(), *_flexible_scenes(), *_experiment_scenes()])
+SCENES = SceneRegistry([*_basic_scenes(), *_flexible_scenes(), *_damped_scenes(),
+                        *_experiment_scenes()])
 BASIC = SCENES.group("basic")
 FLEXIBLE = SCENES.group("flexible")
 EXPERIMENT = SCENES.group("experiment")

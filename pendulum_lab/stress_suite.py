@@ -20,7 +20,7 @@ from fmu_pendulum.reduced.model import ReducedPendulum
 from fmu_pendulum.params import G_EARTH
 from fmu_pendulum.rigid import RigidPendulum, RigidProperties
 
-from .scenes import BODIES, square_wave
+from .scenes import BODIES, DAMPED_BODIES, DAMPED_TORQUE, scaled_square_wave, square_wave
 from .tutorial_scheme import TutorialPendulum
 
 # FEM settings of the suite: the FMU's default internal step; suzuki4 is the composition the
@@ -56,8 +56,10 @@ def _sine(t):
 
 
 TORQUES = {"zero": lambda t: 0.0, "one": lambda t: 1.0, "steps10": _steps_torque, "sine": _sine,
-           "square2": square_wave}
-FLEX_ENERGY_TOL = 1e-5   # issue 10: energy balance of the flexible scenes, of m g ℓ
+           "square2": square_wave,
+           **{f"square_{b}": scaled_square_wave(a) for b, a in DAMPED_TORQUE.items()}}
+FLEX_ENERGY_TOL = 1e-5   # energy balance of the flexible scenes, of m g ℓ
+DAMPED_ENERGY_TOL = 1e-6  # E + D − W of the damped bodies, of m g ℓ
 
 
 def cases(quick: bool, tutorial: bool = True, reduced: bool = False):
@@ -216,7 +218,7 @@ def run_case(c: dict) -> dict:
         if (k + 1) % every == 0 or k == n - 1:
             en = m.energy()
             kin_max = max(kin_max, en["kinetic"])
-            e_bal = max(e_bal, abs(en["total"] - E0 - work_of()))
+            e_bal = max(e_bal, abs(en["total"] + en.get("dissipated", 0.0) - E0 - work_of()))
             if c.get("check_L"):
                 l_drift = max(l_drift, abs(m.angular_momentum() - L0) / abs(L0))
     wall, cpu = time.perf_counter() - t_wall, time.process_time() - t_cpu
@@ -279,4 +281,19 @@ def flex_cases(fem: dict, q: float) -> list[dict]:
                         note=f"{name} ({over}) released from horizontal"))
         out.append(dict(base, case=f"flex_{name}_torque", theta0=0.0, torque="square2",
                         note=f"{name} ({over}) under ±2 N m at 1 Hz from rest"))
+    return out + damped_cases(fem, q)
+
+
+def damped_cases(fem: dict, q: float) -> list[dict]:
+    """The damped bodies (pendulum_lab.scenes.DAMPED_BODIES) released from π/2 and under their
+    square wave, as `flex_cases`; bound: E + D − W within DAMPED_ENERGY_TOL of m g ℓ."""
+    out = []
+    for name, over in DAMPED_BODIES.items():
+        base = dict(fem, model="auto_scheme", maxh=0.03, params=over, gravity=True, omega0=0.0,
+                    H=0.01, dt_max=DT_MAX, t_end=BODIES[name][1] * max(q, 0.25), e_scale="mgl",
+                    theta_rigid_tol=None, energy_tol=DAMPED_ENERGY_TOL, no_rejections=True)
+        out.append(dict(base, case=f"damped_{name}", theta0=math.pi / 2, torque="zero",
+                        note=f"{name} ({over}) released from horizontal"))
+        out.append(dict(base, case=f"damped_{name}_torque", theta0=0.0, torque=f"square_{name}",
+                        note=f"{name} ({over}) under ±{DAMPED_TORQUE[name]:g} N m at 1 Hz"))
     return out

@@ -4,7 +4,8 @@ Residual tip vibration: over the final `RESIDUAL_WINDOW` seconds of the run (or 
 shorter run; the hold, which must start after the 1e-3 rad settling time: `flex_checks` checks
 it), peak ``|δ − mean δ|`` and RMS (δ − mean δ) [m] of the recorded tip deflection δ. The mean
 is removed because a static deflection is not vibration. The peak tip deflection is max ``|δ|``
-over the whole run.
+over the whole run. The tip settling time is the time after which ``|δ − mean δ|`` (the same
+mean) stays below TIP_SETTLE_FRACTION of the peak tip deflection.
 """
 from __future__ import annotations
 
@@ -22,9 +23,12 @@ FLEX_RECORD = ("tip_deflection", "root_strain")
 RESIDUAL_WINDOW = 1.0  # [s] the final stretch over which the residual vibration is measured
 REPLAY_TOL = 1e-6      # the open-loop replay reproduces θ [rad] and δ [m] to this
 RATIO_MIN = 5.0        # rigid-design residual / shaped-design residual at least this
+TIP_SETTLE_FRACTION = 0.02  # the tip has settled once |δ − mean δ| stays below this × peak |δ|
 # extra columns of the flexible scenes' table: header -> metric key (or (key, format))
 FLEX_COLUMNS = {"peak |δ| [m]": "tip_peak", "residual δ pk [m]": "tip_residual",
-                "residual δ rms [m]": "tip_residual_rms", "GM [dB]": ("gain_margin_db", "{:.1f}"),
+                "residual δ rms [m]": "tip_residual_rms",
+                "tip settles [s]": ("tip_settling_time", "{:.3f}"),
+                "GM [dB]": ("gain_margin_db", "{:.1f}"),
                 "PM [deg]": ("phase_margin_deg", "{:.1f}"),
                 "min|1+L|": ("stability_margin", "{:.2f}"),
                 "replay max|Δθ| [rad]": "replay_theta", "replay max|Δδ| [m]": "replay_tip"}
@@ -46,14 +50,25 @@ def tip_metrics(t, tip, window: float = RESIDUAL_WINDOW) -> dict:
     -------
     dict
         tip_peak: max ``|δ|`` over the run [m]; tip_residual, tip_residual_rms: peak
-        ``|δ − mean|`` and RMS over the window [m]; window_start [s].
+        ``|δ − mean|`` and RMS over the window [m]; window_start [s]; tip_settling_time: the
+        time [s] after which ``|δ − mean|`` stays below TIP_SETTLE_FRACTION × tip_peak (inf:
+        not within the run).
     """
     t, tip = np.asarray(t, float), np.asarray(tip, float)
     hold = t >= t[-1] - window - 1e-12
-    dev = tip[hold] - tip[hold].mean()
-    return {"tip_peak": float(np.abs(tip).max()), "tip_residual": float(np.abs(dev).max()),
+    mean = tip[hold].mean()
+    dev = tip[hold] - mean
+    peak = float(np.abs(tip).max())
+    outside = np.flatnonzero(np.abs(tip - mean) >= TIP_SETTLE_FRACTION * peak)
+    if peak == 0.0 or outside.size == 0:
+        settle = float(t[0])
+    elif outside[-1] + 1 < t.size:
+        settle = float(t[outside[-1] + 1])
+    else:
+        settle = math.inf
+    return {"tip_peak": peak, "tip_residual": float(np.abs(dev).max()),
             "tip_residual_rms": float(np.sqrt(np.mean(dev ** 2))),
-            "window_start": float(t[hold][0])}
+            "window_start": float(t[hold][0]), "tip_settling_time": settle}
 
 
 def replay_fmu(fmu, params: dict, data, h: float) -> dict:

@@ -22,7 +22,7 @@ def reduced_fields(red) -> tuple[np.ndarray, np.ndarray]:
 
 
 def reduced_state(red, t: float, theta: float, u: np.ndarray, v: np.ndarray, L: float,
-                  Mz_last: float, work: float):
+                  Mz_last: float, work: float, dissipated: float = 0.0):
     """The reduced state (`ReducedState`) closest to a global field (u, v) (n,) at the frame
     angle θ (the full model's best-fit proxy) with angular momentum L."""
     X, M, Phi = red.ops.X, red.ops.M, red.modes.Phi
@@ -32,4 +32,4 @@ def reduced_state(red, t: float, theta: float, u: np.ndarray, v: np.ndarray, L: 
     rate = float(s @ vb) / float(s @ perp(X + ub))
     q = Phi.T @ (M @ ub)
     qd = Phi.T @ (M @ (vb - rate * perp(X + ub)))
-    return ReducedState(t, theta, L, q, qd, Mz_last, work)
+    return ReducedState(t, theta, L, q, qd, Mz_last, work, dissipated)

@@ -35,7 +35,7 @@ from typing import Callable
 
 from ..errors import StepFailure
 from ..params import PendulumParams
-from ..reduced.model import TooSoftForReduced
+from ..reduced.validity import TooSoftForReduced
 from ..stepping import check_initial, check_inputs, check_positive
 from .handover import reduced_fields, reduced_state
 
@@ -218,7 +218,7 @@ class AutoPendulum:
         red, full = self.models["reduced"], self._model("full")
         rs = red.get_state()
         u, v = reduced_fields(red)
-        fs = full.state_from_fields(rs.t, rs.theta, u, v, rs.Mz_last, rs.work)
+        fs = full.state_from_fields(rs.t, rs.theta, u, v, rs.Mz_last, rs.work, rs.dissipated)
         full.set_state(fs)
         self.events.append((rs.t, "reduced", "full", reason))
         self._active, self._calm_since = "full", math.inf
@@ -236,7 +236,7 @@ class AutoPendulum:
             return
         fs = full.get_state()
         rs = reduced_state(red, fs.t, fs.theta, fs.u[: full.nV], fs.v[: full.nV],
-                           full.angular_momentum(), fs.Mz_last, fs.work)
+                           full.angular_momentum(), fs.Mz_last, fs.work, fs.dissipated)
         red.set_state(rs)
         # the projection must carry the elastic motion: its energy error against the full
         # field's elastic energy (strain + kinetic beyond the rigid rotation's ½ ω L)

@@ -29,6 +29,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .corotation import perp
+from .damping import stiffness_factor
 from .operators import LinearOperators
 
 _DEPENDENT = 1e-8  # relative M-norm left after projection below which a vector is in the span
@@ -162,13 +163,31 @@ class ModalProperties:
     """
     f1: float              # first elastic frequency of the pinned body [Hz] (inf: rigid)
     tip_compliance: float  # κ: quasi-static tip deflection of mode 1 per hinge torque [m/(N m)]
+    damping_beta: float = 0.0  # β of the stiffness-proportional damping [s] (`body.damping`)
 
 
-def modal_properties(ops: LinearOperators, basis: ModalBasis | None = None) -> ModalProperties:
-    """f1 and κ from the first normal mode of `basis` (computed here if not given)."""
+def modal_properties(ops: LinearOperators, basis: ModalBasis | None = None,
+                     damping_ratio: float = 0.0) -> ModalProperties:
+    """f1, κ and the damping factor β from the first normal mode of `basis`.
+
+    Parameters
+    ----------
+    ops : LinearOperators
+        The body's operators.
+    basis : ModalBasis, optional
+        A basis whose first column is the first normal mode (computed here if not given).
+    damping_ratio : float
+        ζ₁ of the first mode [-] (`body.damping`).
+
+    Returns
+    -------
+    ModalProperties
+    """
     if basis is None or basis.n_normal < 1:
         basis = compute_basis(ops, 1, [])
     phi, w2 = basis.Phi[:, 0], float(basis.omega2[0])
     b1 = float(phi @ ops.f_torque)
     c1 = ops.tip_deflection(phi)
-    return ModalProperties(f1=float(basis.frequencies[0]), tip_compliance=c1 * b1 / w2)
+    f1 = float(basis.frequencies[0])
+    return ModalProperties(f1=f1, tip_compliance=c1 * b1 / w2,
+                           damping_beta=stiffness_factor(damping_ratio, f1))

@@ -68,5 +68,6 @@ class ElasticOutputs:
 
     @functools.cached_property
     def modal(self) -> ModalProperties:
-        """First elastic frequency and tip compliance of the body (modes.ModalProperties)."""
-        return modal_properties(self.ops, getattr(self, "modes", None))
+        """First elastic frequency, tip compliance and damping factor of the body
+        (`modes.ModalProperties`)."""
+        return modal_properties(self.ops, getattr(self, "modes", None), self.p.damping_ratio)

@@ -17,6 +17,8 @@ the energy the scheme conserves is the one reported.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..body.material import NeoHookean
@@ -46,15 +48,19 @@ class ElasticForce:
     dc2_min : float
         |ΔC|² below which the discrete-gradient correction is left out (DC2_MIN; ``inf``
         switches the correction off, as the tests that isolate it do).
+    beta : float
+        The Kelvin–Voigt damping factor β [s] (`body.damping`); 0: no viscous stress.
     """
 
     def __init__(self, mesh, V, material: NeoHookean, order: int, thickness: float,
-                 dc2_min: float = DC2_MIN):
+                 dc2_min: float = DC2_MIN, beta: float = 0.0):
         self.quad = QuadratureGradient(mesh, V, int(order))
         self.rules = self.quad.rules
         self.material = material
         self.h = float(thickness)
         self.dc2_min = float(dc2_min)
+        self.beta = float(beta)
+        self._rate = 0.0   # β / dt of the step [1]
         self._old = None
 
     @staticmethod
@@ -63,16 +69,39 @@ class ElasticForce:
         return (f00, f01, f10, f11), (f00 * f00 + f10 * f10, f00 * f01 + f10 * f11,
                                       f01 * f01 + f11 * f11)
 
-    def begin_step(self, u_old: np.ndarray):
-        """Cache F_n, C_n and W(C_n) at the quadrature points for the step from u_old."""
+    def begin_step(self, u_old: np.ndarray, dt: float = math.inf):
+        """Cache F_n, C_n and W(C_n) at the quadrature points for the step of dt [s] from
+        u_old (dt sets the viscous stress's strain rate ΔE/dt; negative for a backward stage)."""
         F, C = self._gradient_and_metric(self.quad.gradient(u_old))
         self._old = F, C, self.material.energy_components(*C)
+        self._rate = self.beta / dt if self.beta else 0.0
 
     def force(self, u: np.ndarray) -> np.ndarray:
-        """h ∫ F_mid S_algo : ∇w dx for the step from the cached u_n to u [N]."""
-        mat = self.material
+        """h ∫ F_mid (S_algo + S_v) : ∇w dx for the step from the cached u_n to u [N]."""
         (f00, f01, f10, f11), (c11, c12, c22) = self._gradient_and_metric(self.quad.gradient(u))
         (g00, g01, g10, g11), (d11, d12, d22), w_old = self._old
+        s11, s12, s22 = self._algorithmic_stress((c11, c12, c22), (d11, d12, d22), w_old)
+        if self._rate:
+            v11, v12, v22 = self._viscous_stress(c11 - d11, c12 - d12, c22 - d22)
+            s11, s12, s22 = s11 + v11, s12 + v12, s22 + v22
+        m00, m01, m10, m11 = 0.5 * (f00 + g00), 0.5 * (f01 + g01), 0.5 * (f10 + g10), \
+            0.5 * (f11 + g11)
+        P = np.empty((4, self.quad.nq))
+        P[0] = m00 * s11 + m01 * s12
+        P[1] = m00 * s12 + m01 * s22
+        P[2] = m10 * s11 + m11 * s12
+        P[3] = m10 * s12 + m11 * s22
+        return self.h * self.quad.integrate_against_gradient(P)
+
+    @property
+    def rate(self) -> float:
+        """β/dt of the step begun last [-]: S_v = rate · ℂ : ΔE."""
+        return self._rate
+
+    def _algorithmic_stress(self, C, C_old, w_old):
+        """S(C_avg) with the discrete-gradient correction (module docstring), (S11, S12, S22)."""
+        mat = self.material
+        (c11, c12, c22), (d11, d12, d22) = C, C_old
         s11, s12, s22 = mat.pk2_components(0.5 * (c11 + d11), 0.5 * (c12 + d12),
                                            0.5 * (c22 + d22))
         e11, e12, e22 = c11 - d11, c12 - d12, c22 - d22        # ΔC
@@ -86,14 +115,25 @@ class ElasticForce:
             s11[big] += alpha * a11
             s12[big] += alpha * a12
             s22[big] += alpha * a22
-        m00, m01, m10, m11 = 0.5 * (f00 + g00), 0.5 * (f01 + g01), 0.5 * (f10 + g10), \
-            0.5 * (f11 + g11)
-        P = np.empty((4, self.quad.nq))
-        P[0] = m00 * s11 + m01 * s12
-        P[1] = m00 * s12 + m01 * s22
-        P[2] = m10 * s11 + m11 * s12
-        P[3] = m10 * s12 + m11 * s22
-        return self.h * self.quad.integrate_against_gradient(P)
+        return s11, s12, s22
+
+    def _viscous_stress(self, e11, e12, e22):
+        """S_v = (β/dt) ℂ : ΔE with ΔE = ½ ΔC (`body.damping`), (S11, S12, S22) [Pa]."""
+        lam, mu, r = self.material.lam, self.material.mu, self._rate
+        tr = (0.5 * lam) * (e11 + e22)
+        return r * (tr + mu * e11), (r * mu) * e12, r * (tr + mu * e22)
+
+    def dissipation(self, u: np.ndarray) -> float:
+        """h ∫ S_v : ΔE dx [J]: the energy the viscous stress dissipates over the step from the
+        cached u_n to u (negative over a backward stage); 0 without damping."""
+        if not self._rate:
+            return 0.0
+        _, (c11, c12, c22) = self._gradient_and_metric(self.quad.gradient(u))
+        _, (d11, d12, d22), _ = self._old
+        e11, e12, e22 = c11 - d11, c12 - d12, c22 - d22
+        v11, v12, v22 = self._viscous_stress(e11, e12, e22)
+        density = 0.5 * (v11 * e11 + 2.0 * v12 * e12 + v22 * e22)
+        return self.h * float(self.quad.weights @ density)
 
     def energy(self, u: np.ndarray) -> float:
         """h ∫ W(C) dx [J]."""

@@ -27,25 +27,24 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ngsolve import (BilinearForm, Cof, FESpace, GridFunction, Grad, Id, InnerProduct,
-                     NumberSpace, Parameter, ds, specialcf)
 
 from ..body.beam import cantilever_frequency, static_deflection
 from ..body.corotation import perp, rotate_by, unwrap
-from ..body.geometry import HINGE, make_mesh
+from ..body.geometry import make_mesh
 from ..body.material import NeoHookean
 from ..body.modes import ModalBasis, compute_basis
-from ..body.operators import assemble, torque_weight
+from ..body.operators import assemble
 from ..body.outputs import ElasticOutputs
 from ..params import G_EARTH, PendulumParams
 from ..rigid import RigidProperties
 from ..stepping import SteppedModel, check_initial
-from .elastic import ElasticForce
-from .newton import TOL_ENERGY, TOL_FLOOR, TOL_REL, NewtonFailure, NewtonIteration
+from .forms import FullForms
+from .newton import (TOL_ENERGY, TOL_FLOOR, TOL_REL, NewtonFailure, NewtonIteration,
+                     WorkBudget, WorkBudgetExceeded)
 from .options import SolverOptions
 from .predictor import predicted_positions
-from .schemes import SCHEMES, composition
-from .tangent import CorotatedTangent, ExactTangent
+from .schemes import SCHEMES, composition, damped_internal_steps
+from .tangent import CorotatedTangent
 from .vibration import EXCITED_COUPLING, EXCITED_RELEASE, FirstModeMonitor
 
 
@@ -63,6 +62,7 @@ class FEMState:
     du_bar: np.ndarray | None = None  # co-rotated displacement rate of the last stage [m/s]
     excited: bool = False  # the last advance() ran under the excited-body rule (vibration.py)
     dt_last: float = 0.0   # the last stage's step [s]: dt_last·du_bar is its co-rotated increment
+    dissipated: float = 0.0  # energy the structural damping dissipated since the start [J]
 
     def copy(self) -> "FEMState":
         """A deep copy (arrays copied)."""
@@ -70,10 +70,10 @@ class FEMState:
             return None if a is None else a.copy()
         return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last,
                         self.work, self.geo_rot, c(self.u_tan), c(self.du_bar), self.excited,
-                        self.dt_last)
+                        self.dt_last, self.dissipated)
 
 
-class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
+class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
     """Deformable pendulum driven by a torque at the hinge: the "full" fidelity.
 
     Parameters
@@ -110,74 +110,24 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         self.mgl = self.rigid.mass * G_EARTH * self.rigid.l_com  # energy scale [J]
         self.tol_energy = TOL_ENERGY * self.mgl
         self.ops = assemble(self.mesh, self.p)
+        # the Kelvin–Voigt factor from the first mode's frequency (computed only when damped)
+        self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0
         self.stats = {"steps": 0, "stages": 0, "newton_iterations": 0, "rejections": 0,
                       "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0,
                       "excited_steps": 0, "newton_restarts": 0, "line_search_cuts": 0}
         self._omega_estimate = cantilever_frequency(self.p)  # ≤ the first elastic one [rad/s]
         self._excited = False
         self._omega_of, self._omega = None, 0.0  # `omega` of the state object _omega_of
+        self.budget = WorkBudget(1)  # the Newton work the current communication step may spend
         self._build_spaces()
         self._build_forms()
         self._precompute_vectors()
         self.vibration = FirstModeMonitor(self.p, self.ops, self._M, self._f_grav, self.mgl,
                                           lambda: self.modes)
         self.tangent = CorotatedTangent(self.fes, self.nV, self.p, self.material,
-                                        self.elastic.rules, self._hinge_form(), self._X, self._M)
+                                        self.elastic.rules, self._hinge_form(), self._X, self._M,
+                                        self.beta)
         self.reset()
-
-    # ------------------------------------------------------------------ setup
-    def _build_spaces(self):
-        self.V = self.ops.V
-        q = NumberSpace(self.mesh, definedon=self.mesh.Boundaries(HINGE))
-        self.fes = FESpace([self.V, q, q])           # [x-components | y-components | λx, λy]
-        self.nV = self.V.ndof
-        self.gf = GridFunction(self.fes)             # u_n+1 (the Newton iterate)
-        self.gf_old = GridFunction(self.fes)         # u_n
-        self._u = self.gf.vec.FV().NumPy()
-        self._u_old = self.gf_old.vec.FV().NumPy()
-        self._tmp = self.gf.vec.CreateVector()
-        self._tmp2 = self.gf.vec.CreateVector()
-
-    @staticmethod
-    def _cf(expr):
-        """The coefficient-function tree compiled (NGSolve's Compile, no C++ compiler needed)."""
-        return expr.Compile(realcompile=False, wait=True)
-
-    def _hinge_form(self):
-        """κ ∫ (u·μ + w·λ) ds: the hinge rows B u = 0 and their reactions Bᵀλ, scaled by κ = E h
-        to the size of the stiffness entries."""
-        (u, lx, ly), (w, mx, my) = self.fes.TnT()
-        return self._kappa * (u[0] * mx + u[1] * my + w[0] * lx + w[1] * ly) * ds(HINGE)
-
-    def _build_forms(self):
-        p, mat = self.p, self.material
-        (u, _, _), (w, _, _) = self.fes.TnT()
-        un = self.gf_old.components[0]  # u_n
-        self._kappa = p.E * p.thickness
-        self.elastic = ElasticForce(self.mesh, self.V, mat, p.order, p.thickness)
-        rules = self.elastic.rules
-        # follower traction at the midpoint configuration, t0 = p0 w(X) cof(F_mid) N
-        self._p0 = Parameter(0.0)
-        Fb = Id(2) + 0.5 * (Grad(u).Trace() + Grad(un).Trace())
-        t_follow = self._p0 * torque_weight(p) * (Cof(Fb) * specialcf.normal(2))
-        self._a_follow = BilinearForm(self.fes, nonassemble=True)
-        self._a_follow += self._cf(-InnerProduct(t_follow, w)) * ds(HINGE)
-        self.exact = ExactTangent(self.fes, p, mat, rules, self._hinge_form(), un, self._cf,
-                                  t_follow if p.follower else None)
-
-    def _precompute_vectors(self):
-        ops, p = self.ops, self.p
-        self._X = ops.X                      # reference positions
-        self._M = ops.M.copy()  # without the stored zeros of the x-y coupling blocks (half
-        self._M.eliminate_zeros()  # its entries): the same products, bit for bit, at half the work
-        self._MX = ops.M @ ops.X
-        self._s_vec, self._c_vec = ops.s_vec, ops.c_vec
-        self._c0 = float(ops.X @ self._MX)
-        self._f_grav = ops.f_grav if p.gravity else None
-        self._f_fixed = None if p.follower else ops.f_torque
-        self.terms = ("elastic", "inertia", "hinge",
-                      "follower_torque" if p.follower else "fixed_torque") \
-            + (("gravity",) if p.gravity else ())
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -204,12 +154,13 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
     def _set_time(self, t: float):
         self._state.t = t
 
-    def state_from_fields(self, t, theta, u, v, Mz_last, work) -> FEMState:
+    def state_from_fields(self, t, theta, u, v, Mz_last, work, dissipated=0.0) -> FEMState:
         """The state of a global displacement u and velocity v (n,) at the proxy angle θ, with
-        no Newton history (hinge multipliers 0, reference tangent): a hand-over (auto.py)."""
+        no Newton history (hinge multipliers 0, reference tangent): a hand-over (`auto`)."""
         uf, vf = np.zeros(self.fes.ndof), np.zeros(self.fes.ndof)
         uf[: self.nV], vf[: self.nV] = u, v
-        return FEMState(float(t), uf, vf, float(theta), float(Mz_last), float(work))
+        return FEMState(float(t), uf, vf, float(theta), float(Mz_last), float(work),
+                        dissipated=float(dissipated))
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -247,13 +198,14 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         return self._angular_momentum(self._X + self._state.u[: self.nV], self._state.v)
 
     def energy(self) -> dict:
-        """Kinetic, strain and gravity energy and their total [J], and the drive's work [J]."""
+        """Kinetic, strain and gravity energy and their total [J], the drive's work and the
+        energy the damping dissipated [J] (total + dissipated − work is conserved)."""
         st, nV = self._state, self.nV
         kin = 0.5 * float(st.v[:nV] @ (self._M @ st.v[:nV]))
         strain = self.elastic.energy(st.u[:nV])
         grav = 0.0 if self._f_grav is None else -float(self._f_grav @ (self._X + st.u[:nV]))
         return {"kinetic": kin, "strain": strain, "gravity": grav,
-                "total": kin + strain + grav, "work": st.work}
+                "total": kin + strain + grav, "work": st.work, "dissipated": st.dissipated}
 
     def displacement_vector(self) -> np.ndarray:
         """Global displacement coefficients on the vector space (n,) [m]."""
@@ -272,12 +224,22 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         super().step(Mz, dt)
 
     def _min_internal_steps(self, Mz: float, H: float, n: int) -> int:
-        """The excited-body rule (vibration.py): with scheme "auto", internal steps of at most
-        opt.excited_dt with Suzuki's composition from the step where the first mode's coupling
-        Q to the spin exceeds EXCITED_COUPLING until it falls below EXCITED_RELEASE."""
+        """With scheme "auto": the excited-body rule (`_excited_steps`) and, on a damped body,
+        enough midpoint steps where damping rules the compositions out
+        (`schemes.damped_internal_steps`)."""
         self._excited = False
-        if self.opt.scheme != "auto" or self.opt.excited_dt is None:
+        if self.opt.scheme != "auto":
             return n
+        if self.opt.excited_dt is not None:
+            n = self._excited_steps(Mz, H, n)
+        if self.beta:
+            n = damped_internal_steps(self.rigid, self.theta, self.omega, Mz, H, n, self.beta)
+        return n
+
+    def _excited_steps(self, Mz: float, H: float, n: int) -> int:
+        """The excited-body rule (`vibration`): internal steps of at most opt.excited_dt with
+        Suzuki's composition from the step where the first mode's coupling Q to the spin
+        exceeds EXCITED_COUPLING until it falls below EXCITED_RELEASE."""
         q = self.vibration.coupling(self._state, self.omega,
                                     float(self.rigid.alpha(self.theta, Mz)), Mz, H / n,
                                     self._composition(H / n, Mz))
@@ -286,6 +248,12 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         self._excited = True
         self.stats["excited_steps"] += 1
         return max(n, math.ceil(H / self.opt.excited_dt - 1e-9))
+
+    def _atomic(self, Mz: float, dt: float, n: int, t_end: float):
+        """`stepping.SteppedModel._atomic` with the Newton work of the n internal steps bounded
+        (`newton.WorkBudget`)."""
+        self.budget = WorkBudget(n)
+        super()._atomic(Mz, dt, n, t_end)
 
     def _step(self, Mz: float, dt: float):
         self._step_halving(Mz, dt, self.opt.max_halvings)
@@ -296,8 +264,8 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         try:
             for gamma in self._composition(dt, Mz):
                 self._solve_step(Mz, gamma * dt)
-        except NewtonFailure:
-            if halvings <= 0:
+        except NewtonFailure as e:
+            if halvings <= 0 or isinstance(e, WorkBudgetExceeded):
                 raise
             self._state = saved
             self.stats["rejections"] += 1
@@ -308,7 +276,7 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         """The stage fractions of the internal step dt [s] under the held torque Mz [N m]
         (`schemes.composition`)."""
         return composition(self.opt.scheme, self.rigid, self.theta, self.omega, Mz, dt,
-                           self._excited)
+                           self._excited, self.beta)
 
     def _solve_step(self, Mz: float, dt: float):
         """One energy–momentum step of dt (a stage of the composition)."""
@@ -317,7 +285,7 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         self._p0.Set(Mz / self.ops.D if self.p.follower else 0.0)
         self._u_tan = self._zero_tan if st.u_tan is None else st.u_tan
         self._predict(st, Mz, dt)
-        self.elastic.begin_step(self._u_old[: self.nV])
+        self.elastic.begin_step(self._u_old[: self.nV], dt)
         geo_rot = self._newton(st, Mz, dt)
         self._finish_step(st, Mz, dt, geo_rot)
         self.stats["stages"] += 1
@@ -331,15 +299,6 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         u[:nV] = predicted_positions(self._X + uo[:nV], st.theta, st.du_bar, st.dt_last, dt,
                                      self._omega_estimate, dth) - self._X
         u[nV:] = uo[nV:]
-
-    def _constant_loads(self, Mz: float) -> np.ndarray:
-        """External loads that do not depend on u: gravity and a fixed-direction drive [N]."""
-        f = np.zeros(self.fes.ndof)
-        if self._f_grav is not None:
-            f[: self.nV] += self._f_grav
-        if self._f_fixed is not None and Mz != 0.0:
-            f[: self.nV] += Mz * self._f_fixed
-        return f
 
     def _residual(self, c: float, Mv: np.ndarray, f_const: np.ndarray, torque_on: bool):
         """Residual of the step at the iterate self._u into self._tmp; returns (the geometric
@@ -362,7 +321,8 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         return geo_rot, float(xc @ (self._MX + Mu))
 
     def _finish_step(self, st: FEMState, Mz: float, dt: float, geo_rot: float):
-        """New velocity, the drive's work over the step and the unwrapped angle."""
+        """New velocity, the drive's work and the dissipated energy over the step, and the
+        unwrapped angle."""
         nV, u, uo = self.nV, self._u, self._u_old
         v_new = np.zeros_like(st.v)
         v_new[:nV] = 2.0 / dt * (u[:nV] - uo[:nV]) - st.v[:nV]
@@ -375,8 +335,10 @@ class FullPendulum(NewtonIteration, SteppedModel, ElasticOutputs):
         theta_new = unwrap(st.theta, self._proxy_angle(u))
         du_bar = (rotate_by(self._X + u[:nV], -theta_new)
                   - rotate_by(self._X + uo[:nV], -st.theta)) / dt
+        dissipated = st.dissipated + self.elastic.dissipation(u[:nV]) if self.beta \
+            else st.dissipated
         self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot,
-                               self._u_tan, du_bar, self._excited, dt)
+                               self._u_tan, du_bar, self._excited, dt, dissipated)
 
     # ------------------------------------------------------------------ helpers
     def _proxy_angle(self, u) -> float:

@@ -41,11 +41,52 @@ TOL_ENERGY = 1e-10
 # invert the small elements at the hinge corners.
 DIVERGED = 10.0
 LINE_SEARCH_HALVINGS = 6
+# Bounded work: a communication step of n internal steps may spend at most
+# WORK_BASE + WORK_PER_STEP · n units of Newton work, counted deterministically (a quasi-Newton
+# iteration or a line-search residual 1, a tangent factorization 10, a full-Newton iteration with
+# its assembly and sparse LU FULL_NEWTON_COST; measured at ~5,000 dofs: 2-4 ms, ~30 ms and
+# 40-100 ms). Converging steps use a few percent of it (the flexible scenes: 2-15 iterations per
+# stage, at most 5 stages per internal step); a step that cannot converge is refused once it has
+# spent it, instead of halving on for minutes (a body that folds under its load).
+WORK_BASE = 300
+WORK_PER_STEP = 100
+FULL_NEWTON_COST = 20
+FACTORIZATION_COST = 10
 
 
 class NewtonFailure(StepFailure):
     """The nonlinear solve of a step did not converge, even after step halving."""
     kind = "Newton failure"
+
+
+class WorkBudgetExceeded(NewtonFailure):
+    """The communication step spent its Newton work budget (WORK_BASE, WORK_PER_STEP) without
+    converging; it is not retried in smaller steps."""
+    kind = "Newton failure (work budget)"
+
+
+class WorkBudget:
+    """The Newton work a communication step may still spend (module constants).
+
+    Parameters
+    ----------
+    steps : int
+        The internal steps of the communication step.
+    """
+
+    def __init__(self, steps: int):
+        self.limit = WORK_BASE + WORK_PER_STEP * int(steps)
+        self.spent = 0
+
+    def charge(self, units: int):
+        """Spend `units`; WorkBudgetExceeded once the limit is passed."""
+        self.spent += units
+        if self.spent > self.limit:
+            raise WorkBudgetExceeded(
+                f"Newton did not converge within the work budget of the communication step "
+                f"({self.limit} units: {WORK_BASE} + {WORK_PER_STEP} per internal step; a "
+                f"quasi-Newton iteration is 1, a full-Newton one {FULL_NEWTON_COST}): the body "
+                f"cannot follow the load at this step")
 
 
 class AndersonHistory:
@@ -137,6 +178,7 @@ class NewtonIteration:
         else:
             dun, sigma, energy = self._quasi_newton_update(st, dt, s.c * xMx)
         self.stats["newton_iterations"] += 1
+        self.budget.charge(FULL_NEWTON_COST if s.full else 1)
         if self._runs_away(s, dun, energy):
             return None
         if not np.all(np.isfinite(dun)):
@@ -201,6 +243,7 @@ class NewtonIteration:
             self._u[:] = start
             self._apply_update(self._u, lam * dun)
             out = self._residual(c, Mv, f_const, torque_on)
+            self.budget.charge(1)
             r = float(np.linalg.norm(self._tmp.FV().NumPy()))
             if math.isfinite(r) and r <= (1.0 - 1e-4 * lam) * r0:
                 return out
@@ -218,7 +261,7 @@ class NewtonIteration:
     def _full_newton_update(self, c: float) -> np.ndarray:
         """Newton update with the exact tangent at the iterate (assembled and factorized)."""
         self.stats["factorizations"] += 1
-        return self.exact.solve(c, self.gf.vec, self._tmp)
+        return self.exact.solve(c, self.gf.vec, self._tmp, self.elastic.rate)
 
     def _quasi_newton_update(self, st, dt: float, inertia: float):
         """Update with the rotated tangent Q_mid A Q_n+1ᵀ (stress pushed forward with F_mid,
@@ -227,6 +270,7 @@ class NewtonIteration:
         n_fact = self.tangent.factorizations
         inv, geo_tan = self.tangent.inverse(dt, self._u_tan)
         self.stats["factorizations"] += self.tangent.factorizations - n_fact
+        self.budget.charge(FACTORIZATION_COST * (self.tangent.factorizations - n_fact))
         th_new = unwrap(st.theta, self._proxy_angle(self._u))
         th_mid = 0.5 * (st.theta + th_new)
         rn = self._tmp.FV().NumPy()

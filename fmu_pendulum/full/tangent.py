@@ -21,12 +21,16 @@ from .elastic import DC2_MIN
 
 
 class CorotatedTangent:
-    """Factorized c M + ½ K_T(ū) + hinge rows, cached per step size |dt| for one ū at a time."""
+    """Factorized c M + (½ + β/dt) K_T(ū) + hinge rows, cached per step size for one ū at a time
+    (β: the Kelvin–Voigt damping factor [s], `body.damping`; its term is the viscous stress's
+    tangent, on the same stiffness)."""
 
     MAX_CACHED = 4  # distinct step sizes kept (a variable-step master must not grow this forever)
 
-    def __init__(self, fes, nV: int, p, material, rules, hinge_form, X: np.ndarray, M):
+    def __init__(self, fes, nV: int, p, material, rules, hinge_form, X: np.ndarray, M,
+                 beta: float = 0.0):
         self.fes, self.nV, self.X, self.M = fes, nV, X, M
+        self.beta = float(beta)
         (u, _, _), (w, _, _) = fes.TnT()
         F = Id(2) + Grad(u)
         self._energy = 0.5 * p.thickness * material.energy(F.trans * F)
@@ -39,16 +43,18 @@ class CorotatedTangent:
         self.factorizations = 0
 
     def inverse(self, dt: float, u_tan: np.ndarray):
-        """(A⁻¹, ½ ξᵀK_T ξ) for A = (2/dt²) M + ½ K_T(ū) with the hinge rows, ξ = J(X + ū):
-        the second value is the stiffness the tangent carries along the rigid rotation (the
-        geometric stiffness of the preload at ū) [N m]."""
-        dt = abs(dt)  # the matrix depends on dt² only; backward sub-steps share it
+        """(A⁻¹, ξᵀ(A − cM)ξ) for A = (2/dt²) M + (½ + β/dt) K_T(ū) with the hinge rows,
+        ξ = J(X + ū): the second value is the stiffness the tangent carries along the rigid
+        rotation (the geometric stiffness of the preload at ū) [N m]."""
+        # undamped, the matrix depends on dt² only and backward sub-steps share it
+        dt = dt if self.beta else abs(dt)
         hit = self._cache.get(dt)
         if hit is not None and np.array_equal(hit[0], u_tan):
             return hit[1], hit[2]
         c = 2.0 / dt ** 2
         a = BilinearForm(self.fes, symmetric=True)
-        a += Variation(self._energy * dx(intrules=self._rules))
+        energy = self._energy if not self.beta else (1.0 + 2.0 * self.beta / dt) * self._energy
+        a += Variation(energy * dx(intrules=self._rules))
         a += c * self._mass * dx
         a += self._hinge
         g = self._gf.vec.FV().NumPy()
@@ -70,10 +76,11 @@ class CorotatedTangent:
 
 class ExactTangent:
     """The exact, non-symmetric tangent of the energy-momentum residual (full-Newton fallback):
-    h ∫ F_mid S_algo : ∇w dx (elastic.py), the inertia c ρh u·w, the hinge rows and the follower
-    traction, linearized at the iterate and factorized with UMFPACK."""
+    h ∫ F_mid (S_algo + S_v) : ∇w dx (`elastic`), the inertia c ρh u·w, the hinge rows and the
+    follower traction, linearized at the iterate and factorized with UMFPACK."""
 
-    def __init__(self, fes, p, material, rules, hinge_form, u_old, compile_cf, t_follow=None):
+    def __init__(self, fes, p, material, rules, hinge_form, u_old, compile_cf, t_follow=None,
+                 beta: float = 0.0):
         (u, _, _), (w, _, _) = fes.TnT()
         Fn1, Fn = Id(2) + Grad(u), Id(2) + Grad(u_old)
         C, Cn = Fn1.trans * Fn1, Fn.trans * Fn
@@ -87,7 +94,11 @@ class ExactTangent:
         on = IfPos(dc2 - DC2_MIN, 1.0, 0.0)
         alpha = 2.0 * (material.energy(C) - material.energy(Cn) - 0.5 * InnerProduct(S, dC)) \
             / (on * dc2 + (1.0 - on))
-        P = (Id(2) + 0.5 * (Grad(u) + Grad(u_old))) * (S + on * alpha * dC)
+        S_total = S + on * alpha * dC
+        self._rate = Parameter(0.0)    # β/dt of the viscous stress (`body.damping`)
+        if beta:
+            S_total = S_total + self._rate * material.hooke(0.5 * dC)
+        P = (Id(2) + 0.5 * (Grad(u) + Grad(u_old))) * S_total
         self.fes = fes
         self._c_mass = Parameter(1.0)  # 2/dt²
         self._a = BilinearForm(fes)
@@ -97,9 +108,11 @@ class ExactTangent:
         if t_follow is not None:
             self._a += compile_cf(-InnerProduct(t_follow, w)) * ds(HINGE)
 
-    def solve(self, c: float, iterate, residual) -> np.ndarray:
-        """The Newton update A(iterate)⁻¹ residual for the inertia factor c = 2/dt²."""
+    def solve(self, c: float, iterate, residual, rate: float = 0.0) -> np.ndarray:
+        """The Newton update A(iterate)⁻¹ residual for the inertia factor c = 2/dt² and the
+        viscous rate β/dt."""
         self._c_mass.Set(c)
+        self._rate.Set(rate)
         self._a.AssembleLinearization(iterate)
         du = self._a.mat.Inverse(self.fes.FreeDofs(), inverse="umfpack") * residual
         return du.Evaluate().FV().NumPy()

@@ -28,6 +28,43 @@ class ReducedStepFailure(StepFailure):
     kind = "reduced-model step failure"
 
 
+def damped_propagators(lam: np.ndarray, c: np.ndarray, tau: float):
+    """C = e^(−cτ/2) cos(ω_d τ) and S = e^(−cτ/2) sin(ω_d τ)/ω_d of the oscillators
+    y'' + c y' + λ y = 0, ω_d² = λ − c²/4 (cosh and sinh where overdamped), so that
+    y(τ) = C y₀ + S (y₀' + c y₀/2) and y'(τ) = C y₀' − S (λ y₀ + c y₀'/2).
+
+    Parameters
+    ----------
+    lam, c : ndarray, shape (m,)
+        Stiffness λ [1/s²] and damping c [1/s] per mode.
+    tau : float
+        The time [s].
+
+    Returns
+    -------
+    C, S : ndarray, shape (m,)
+        The propagators [-] and [s].
+    """
+    half = 0.5 * c
+    w2 = lam - half * half
+    x2 = w2 * tau * tau
+    C, S = np.empty_like(lam), np.empty_like(lam)
+    decay = np.exp(-half * tau)
+    near = np.abs(x2) < 1e-8        # nearly critical: the series of cos and sin(x)/x
+    C[near] = decay[near] * (1.0 - 0.5 * x2[near])
+    S[near] = decay[near] * tau * (1.0 - x2[near] / 6.0)
+    under = (w2 > 0) & ~near
+    wd = np.sqrt(w2[under])
+    C[under] = decay[under] * np.cos(wd * tau)
+    S[under] = decay[under] * np.sin(wd * tau) / wd
+    over = (w2 < 0) & ~near          # overdamped: both exponentials without overflow
+    kap = np.sqrt(-w2[over])
+    ep, em = np.exp((kap - half[over]) * tau), np.exp(-(kap + half[over]) * tau)
+    C[over] = 0.5 * (ep + em)
+    S[over] = (ep - em) / (2.0 * kap)
+    return C, S
+
+
 class StrangFlows:
     """The sub-flows of `model.ReducedPendulum`'s step (module docstring)."""
 
@@ -39,7 +76,9 @@ class StrangFlows:
         return kicks + [0.5 * drifts[-1]], drifts
 
     def _elastic(self, y, th, L, Mz, tau):
-        """E(τ): exact flow of q̈ + K(θ, L) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇ held.
+        """E(τ): exact flow of q̈ + C q̇ + K(θ, L) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇
+        held, C the modal damping (`_damped_modes`, none when undamped); returns the new
+        extended vector and the energy the damping dissipated [J].
 
         K = diag(Ω²) + ω²(K_G,c − I) + sin θ K_G,x + cos θ K_G,y is the stiffness with the
         centrifugal softening and the preload stiffening (stiffening.py) at the frozen θ and ω,
@@ -58,9 +97,26 @@ class StrangFlows:
         qh, vh = V.T @ q, V.T @ v
         qs = (V.T @ (self._Fm @ z + (2.0 * om) * (self._G @ v))) / lam   # static deflection
         dq = qh - qs
-        q1 = V @ (qs + cw * dq + (sw / w) * vh)
-        v1 = V @ (cw * vh - (w * sw) * dq)
-        return np.concatenate((q1, v1, self._Cg @ q1))
+        if self.beta:
+            q1h, v1h, dissipated = self._damped_modes(lam, V, dq, vh, tau)
+            q1, v1 = V @ (qs + q1h), V @ v1h
+        else:
+            q1 = V @ (qs + cw * dq + (sw / w) * vh)
+            v1 = V @ (cw * vh - (w * sw) * dq)
+            dissipated = 0.0
+        return np.concatenate((q1, v1, self._Cg @ q1)), dissipated
+
+    def _damped_modes(self, lam, V, dq, vh, tau):
+        """The exact flow of the modes y'' + cᵢ y' + λᵢ y = 0 over τ about their static
+        deflection, with the modal damping cᵢ = β (Vᵀ diag(Ω²) V)ᵢᵢ: the stiffness-proportional
+        damping of the unstressed body (`body.damping`) in the eigenbasis V of the pre-stressed
+        stiffness (exactly β Ωᵢ² without preload); returns (y(τ), y'(τ), dissipated energy [J])."""
+        c = self.beta * ((V * V).T @ self._Om2)
+        C, S = damped_propagators(lam, c, tau)
+        q1 = C * dq + S * (vh + 0.5 * c * dq)
+        v1 = C * vh - S * (lam * dq + 0.5 * c * vh)
+        dissipated = 0.5 * float(vh @ vh + lam @ (dq * dq) - v1 @ v1 - lam @ (q1 * q1))
+        return q1, v1, dissipated
 
     def _oscillators(self, th, om2, tau):
         """Eigen-decomposition (λ, V) of K(θ, ω²), its frequencies w and cos/sin(w τ)."""

@@ -53,7 +53,7 @@ from ..rigid import RigidProperties
 from ..stepping import SteppedModel, check_initial
 from .flows import ReducedStepFailure, StrangFlows
 from .stiffening import stretch_stiffness
-from .validity import DEFLECTION_LIMIT, MAX_SPIN_FRACTION, TooSoftForReduced, ValidityRange
+from .validity import DEFLECTION_LIMIT, MAX_SPIN_FRACTION, ValidityRange
 
 DEFAULT_N_MODES = 8  # tip deflection converged to 0.6 % on very_soft (4: 5.9 %, 12: 0.5 %)
 
@@ -68,11 +68,12 @@ class ReducedState:
     v: np.ndarray         # (m,) their rates
     Mz_last: float        # torque of the last step [N m]
     work: float           # work done by the drive since the start [J]
+    dissipated: float = 0.0  # energy the modal damping dissipated since the start [J]
 
     def copy(self) -> "ReducedState":
         """A deep copy (arrays copied)."""
         return ReducedState(self.t, self.theta, self.L, self.q.copy(), self.v.copy(),
-                            self.Mz_last, self.work)
+                            self.Mz_last, self.work, self.dissipated)
 
 
 class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
@@ -113,6 +114,7 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
         self.ops = assemble(self.mesh, self.p)
         self._precompute(int(n_modes))
+        self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0   # the Kelvin–Voigt factor [s] (`body.damping`)
         self.stats = {"steps": 0, "rigid_stages": 0}
         self._schedules = {}
         self.reset()
@@ -257,7 +259,8 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         strain = 0.5 * float(self._Om2 @ (q * q))
         grav = self._gravity_energy(self._s.theta, q)
         return {"kinetic": kin, "strain": strain, "gravity": grav,
-                "total": kin + strain + grav, "work": self._s.work}
+                "total": kin + strain + grav, "work": self._s.work,
+                "dissipated": self._s.dissipated}
 
     def _gravity_energy(self, th, q) -> float:
         """−f_gravᵀ x, zero at the pivot height, as in the full model [J]."""
@@ -289,9 +292,9 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         """One Strang step of dt [s] with the torque Mz [N m] held (module docstring)."""
         st = self._s
         th0, L0, y0 = st.theta, st.L, self._y
-        y1 = self._elastic(y0, th0, L0, Mz, 0.5 * dt)
+        y1, d1 = self._elastic(y0, th0, L0, Mz, 0.5 * dt)
         th1, L1 = self._rigid(th0, L0, y1, Mz, dt)
-        y2 = self._elastic(y1, th1, L1, Mz, 0.5 * dt)
+        y2, d2 = self._elastic(y1, th1, L1, Mz, 0.5 * dt)
         work = st.work
         if Mz != 0.0:
             la = self._loads_at
@@ -311,7 +314,8 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
                 f"|ω| above {self.spin_fraction} of the first elastic frequency "
                 f"({self._Om[0]:.4g} rad/s), outside the validated range of the reduced model")
         self._y = y2
-        self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work)
+        self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work,
+                               st.dissipated + d1 + d2 if self.beta else st.dissipated)
         self.stats["steps"] += 1
 
     def _torque_coefficients(self, y, Mz):
