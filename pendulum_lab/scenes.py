@@ -353,8 +353,8 @@ def scaled_square_wave(amplitude: float) -> Callable[[float], float]:
 
 
 def _experiment_scenes() -> list[Scene]:
-    soft = ("flexible link: E = 1e8 Pa (f1 = 20.7 Hz) damped at 5 % (a polymer; --param "
-            "damping_ratio=0 for the undamped body), gravity off (a horizontal arm), 0 -> 0.2 "
+    soft = ("flexible link: E = 1e8 Pa (f1 = 20.7 Hz) with the damping ratio 0.05 of a polymer "
+            "(--param damping_ratio=0: undamped), gravity off (a horizontal arm), 0 -> 0.2 "
             "rad in 3 s, saturation 1 N m, LQR designed to settle in 0.5 s (rigid closed-loop "
             "poles 17 rad/s = 2.7 Hz, the mode within a decade), sampled at 400 Hz (step 0.0025 "
             "s: the first four modes, up to 172 Hz, below Nyquist); rigid LQR against the shaped "
