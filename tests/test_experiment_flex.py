@@ -54,8 +54,19 @@ def test_soft_scene_csv_has_the_tip_columns(soft_run):
     assert "[FAIL]" not in proc.stdout, proc.stdout
 
 
-def test_shaped_design_removes_the_residual_vibration(soft_run):
-    proc, out = soft_run
+@pytest.fixture(scope="module")
+def undamped_run(fmu_path, tmp_path_factory):
+    """The same 0.9 s on the undamped body (--param damping_ratio=0)."""
+    out = tmp_path_factory.mktemp("soft_undamped")
+    proc = cli("--scene", "soft", "--param", "damping_ratio=0", "--fmu", fmu_path,
+               "--duration", "0.9", "--out", str(out), "--no-progress", "--no-plot",
+               "--no-replay", cwd=out)
+    return proc, out
+
+
+def test_shaped_design_removes_the_residual_vibration(undamped_run):
+    proc, out = undamped_run
+    assert proc.returncode == 0, proc.stdout + proc.stderr
     d = read_csv(out / "closed_loop.csv")
     t = d["time"]
     r_lqr = residual(t, d["lqr_fem_tip_deflection"], 0.3)
@@ -69,6 +80,21 @@ def test_shaped_design_removes_the_residual_vibration(soft_run):
     assert r_lqr > 5e-5 and r_shaped < 1e-5
     for c in ("lqr", "shaped"):
         assert np.abs(d[f"{c}_fem_theta"][t >= 0.6] - 0.2).max() <= 1e-3
+
+
+def test_the_damped_link_rings_down(soft_run):
+    """At the scene's damping (ζ₁ = 0.05) the rigid design's tip vibration decays with the
+    material's rate ζ₁ ω₁ = 6.5 /s: over the last 0.3 s of the 0.9 s run it is 30x below the
+    undamped one (measured 1.3e-4 -> 2.5e-6 m at 3 s), and both tips settle within the run
+    (measured at 3 s: LQR 0.59 s, shaped 0.42 s; `tip_metrics`)."""
+    proc, out = soft_run
+    d = read_csv(out / "closed_loop.csv")
+    t = d["time"]
+    r_lqr = residual(t, d["lqr_fem_tip_deflection"], 0.3)
+    print(f"damped LQR residual over the last 0.3 s: {r_lqr:.3e} m")
+    assert r_lqr < 1.3e-4 / 30
+    settles = [ln for ln in proc.stdout.splitlines() if ln.startswith("|") and "FMU full" in ln]
+    assert len(settles) == 2 and all("inf" not in ln.split("|")[11] for ln in settles), settles
 
 
 def test_replay_into_the_fmu_is_deterministic(soft_run):
