@@ -2,23 +2,32 @@
 
 * `build_fmu(dest)` runs `python build_fmu.py --dest <dest>` in a subprocess, exactly as a user
   would; `tests/conftest.py` turns it into the session fixture `fmu_path`.
-* `run_driver(fmu, "module.function", **kwargs)` calls a driver function of `tests/drivers/`
-  in a FRESH interpreter whose only view of the model is the built .fmu through fmpy, and
-  returns the function's JSON-able dict. A fresh process is required: loading the FMU in the
-  process that imported fmu_pendulum would run the repository's modules instead of the packaged
-  copy and hide missing files. The driver side (`drivers/fmu_instance.py`: `Instance`,
-  `extracted`) imports nothing of fmu_pendulum.
+* `run_drivers(fmu, [DriverCall("module.function", kwargs), ...])` calls driver functions of
+  `tests/drivers/` one after another in ONE FRESH interpreter whose only view of the model is
+  the built .fmu through fmpy, and returns each function's JSON-able dict (or the DriverError of
+  a call that failed: its traceback, its own). `run_driver(fmu, "module.function", **kwargs)` is
+  one call alone, raising its DriverError; the `fmu_check` fixture of conftest.py batches the
+  calls of one fidelity through `run_drivers`. A fresh process is required: loading the FMU in
+  the process that imported fmu_pendulum would run the repository's modules instead of the
+  packaged copy and hide missing files. The driver side (`drivers/fmu_instance.py`: `Instance`,
+  `extracted`) imports nothing of fmu_pendulum; every instance of a process shares one
+  extraction of the .fmu.
 """
 from __future__ import annotations
 
 import atexit
+import contextlib
 import functools
 import json
 import os
+import select
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parent
@@ -48,27 +57,98 @@ def built_fmu() -> str:
     return build_fmu(dest)
 
 
-def run_driver(fmu: str, driver: str, *, timeout: float = 120, env: dict | None = None,
-               **kwargs) -> dict:
-    """Run tests/drivers/<module>.py's <function>(fmu, **kwargs) in a fresh process.
+@dataclass(frozen=True)
+class DriverCall:
+    """One call of tests/drivers/<module>.py's <function>(fmu, **kwargs); `timeout` [s] bounds
+    this call alone (the process is killed when its result is not back in time)."""
+    driver: str
+    kwargs: dict = field(default_factory=dict)
+    timeout: float = 120
 
-    `driver` is "module.function"; kwargs must be JSON-able, and so must the returned dict (NaN
-    passes as in json). The process runs drivers/_runner.py with cwd and TMPDIR in an empty temp
-    folder (so neither the repository nor a stray file is importable by accident, and fmpy's
-    extraction folder is removed with it) and without PYTHONPATH; its sys.path gets only the
-    drivers' folder (as the script's folder). It leaves through os._exit after printing the result
-    (see _runner.py). `env` adds environment variables. Raises AssertionError with the driver's
-    output if it fails.
-    """
+
+class DriverError(AssertionError):
+    """A driver call raised (its traceback), timed out, or its process died (the output)."""
+
+
+def _clean_env(tmp: str, env: dict | None) -> dict:
+    env = {**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"}, **(env or {})}
+    env["TMPDIR"] = tmp
+    return env
+
+
+def _one_process(fmu: str, calls: list[DriverCall], env: dict | None) -> list:
+    """Run `calls` in order in ONE fresh process; the outcome of each call that got one
+    (a result dict or a DriverError), in order. Stops at the first call that times out or during
+    which the process dies: that call gets the DriverError, the later ones no outcome."""
+    outcomes: list = []
     with tempfile.TemporaryDirectory(prefix="fmu_run_") as tmp:
         args = Path(tmp) / "args.json"
-        args.write_text(json.dumps({"fmu": str(fmu), "driver": driver, "kwargs": kwargs}))
-        env = {**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"}, **(env or {})}
-        env["TMPDIR"] = tmp
-        proc = subprocess.run([sys.executable, str(DRIVERS / "_runner.py"), str(args)], cwd=tmp,
-                              env=env, capture_output=True, text=True, timeout=timeout)
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith(MARK)]
-    if proc.returncode != 0 or not lines:
-        raise AssertionError(f"FMU driver {driver} failed (rc {proc.returncode}):\n"
-                             f"{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")
-    return json.loads(lines[-1][len(MARK):])
+        args.write_text(json.dumps({"fmu": str(fmu), "calls": [
+            {"id": i, "driver": c.driver, "kwargs": c.kwargs} for i, c in enumerate(calls)]}))
+        with open(Path(tmp) / "stderr.txt", "w+") as err:
+            proc = subprocess.Popen([sys.executable, str(DRIVERS / "_runner.py"), str(args)],
+                                    cwd=tmp, env=_clean_env(tmp, env), stdout=subprocess.PIPE,
+                                    stderr=err, start_new_session=True)
+            buf, text = b"", []
+            deadline = time.monotonic() + calls[0].timeout
+            while len(outcomes) < len(calls):
+                ready, _, _ = select.select([proc.stdout], [], [],
+                                            max(0.0, deadline - time.monotonic()))
+                chunk = os.read(proc.stdout.fileno(), 1 << 16) if ready else None
+                if not chunk:  # timed out (None) or the process ended (b"")
+                    call = calls[len(outcomes)]
+                    if chunk is None:
+                        with contextlib.suppress(ProcessLookupError):
+                            os.killpg(proc.pid, signal.SIGKILL)
+                    rc = proc.wait()
+                    err.seek(0)
+                    why = (f"timed out after {call.timeout} s" if chunk is None
+                           else f"its process ended (rc {rc}) before the result")
+                    outcomes.append(DriverError(
+                        f"FMU driver {call.driver} {why}:\n{b''.join(text)[-4000:].decode(errors='replace')}\n"
+                        f"{err.read()[-4000:]}"))
+                    return outcomes
+                buf += chunk
+                *lines, buf = buf.split(b"\n")
+                for line in lines:
+                    if not line.startswith(MARK.encode()):
+                        text.append(line + b"\n")
+                        continue
+                    out = json.loads(line[len(MARK):])
+                    call = calls[out["id"]]
+                    outcomes.append(out["result"] if "result" in out else DriverError(
+                        f"FMU driver {call.driver} failed:\n{b''.join(text)[-4000:].decode(errors='replace')}\n"
+                        f"{out['error']}"))
+                    text = []
+                    if len(outcomes) < len(calls):
+                        deadline = time.monotonic() + calls[len(outcomes)].timeout
+            proc.wait()
+    return outcomes
+
+
+def run_drivers(fmu: str, calls: list[DriverCall], *, env: dict | None = None) -> list:
+    """Run the driver calls one after another in one fresh process (a new one only after a call
+    that killed its process or timed out); for each call its JSON-able result dict, or the
+    DriverError that says why it has none (its traceback: one failing call fails only itself).
+
+    The process runs drivers/_runner.py with cwd and TMPDIR in an empty temp folder (so neither
+    the repository nor a stray file is importable by accident, and fmpy's extraction folder is
+    removed with it) and without PYTHONPATH; its sys.path gets only the drivers' folder (as the
+    script's folder). It leaves through os._exit after printing the results (see _runner.py).
+    `env` adds environment variables.
+    """
+    outcomes: list = []
+    while len(outcomes) < len(calls):
+        outcomes += _one_process(fmu, calls[len(outcomes):], env)
+    return outcomes
+
+
+def run_driver(fmu: str, driver: str, *, timeout: float = 120, env: dict | None = None,
+               **kwargs) -> dict:
+    """Run tests/drivers/<module>.py's <function>(fmu, **kwargs) alone in a fresh process (as
+    `run_drivers`); kwargs must be JSON-able, and so must the returned dict (NaN passes as in
+    json). Raises DriverError (an AssertionError) with the driver's output if it fails."""
+    (out,) = run_drivers(fmu, [DriverCall(driver, kwargs, timeout)], env=env)
+    if isinstance(out, DriverError):
+        raise out
+    return out

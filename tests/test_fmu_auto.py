@@ -7,17 +7,17 @@ serialized just before and just after the switch.
 """
 import pytest
 
-from fmu_helpers import run_driver
-
 SWITCH = 30            # the step at whose start auto hands over (t = 0.3 s)
+hand_over = pytest.mark.fmu_check("fmu_auto.hand_over", group="auto",
+                                  snapshots=[SWITCH - 1, SWITCH + 1], timeout=300)
 
 
-@pytest.fixture(scope="module")
-def res(fmu_path):
-    return run_driver(fmu_path, "fmu_auto.hand_over", snapshots=[SWITCH - 1, SWITCH + 1],
-                      timeout=300)
+@pytest.fixture
+def res(fmu_check):
+    return fmu_check
 
 
+@hand_over
 def test_the_active_fidelity_output_and_the_info_log_show_the_hand_over(res):
     active = [row[3] for row in res["traj"]]
     assert active[:SWITCH] == [1] * SWITCH and active[SWITCH:] == [2] * (len(active) - SWITCH)
@@ -26,6 +26,7 @@ def test_the_active_fidelity_output_and_the_info_log_show_the_hand_over(res):
     assert msgs[1].startswith("fidelity auto: reduced -> full at t = 0.3 s: the step")
 
 
+@hand_over
 def test_auto_follows_the_full_only_run(res):
     err = max(abs(a[0] - b[0]) for a, b in zip(res["traj"], res["ref"]))
     # measured 1.0e-5 rad (the reduced model's error before the switch, carried on): within
@@ -33,6 +34,7 @@ def test_auto_follows_the_full_only_run(res):
     assert err <= 3e-5
 
 
+@hand_over
 @pytest.mark.parametrize("k", [SWITCH - 1, SWITCH + 1])
 def test_serialized_state_replays_bit_for_bit_across_the_switch(res, k):
     assert res["replays"][str(k)] == res["traj"][k:]

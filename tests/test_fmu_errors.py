@@ -7,12 +7,13 @@ import math
 
 import pytest
 
-from fmu_helpers import FIDELITIES, run_driver
+from fmu_helpers import FIDELITIES
 
 
+@pytest.mark.fmu_check("fmu_errors.bad_steps")
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_bad_steps_are_discarded_logged_and_lose_nothing(fmu_path, fidelity):
-    res = run_driver(fmu_path, "fmu_errors.bad_steps", fidelity=fidelity)
+def test_bad_steps_are_discarded_logged_and_lose_nothing(fmu_check, fidelity):
+    res = fmu_check
     for name, (status, msgs, state) in res["cases"].items():
         assert status == 2, name  # fmi2Discard
         assert len(msgs) == 1 and msgs[0].startswith("doStep refused"), (name, msgs)
@@ -36,11 +37,13 @@ STEP_FAILURES = {"full": (1e7, 0.01, "step refused"),
                  "reduced": (1e4, 0.01, "reduced-model step failure")}
 
 
+@pytest.mark.fmu_check("fmu_errors.step_failure", Mz=lambda f: STEP_FAILURES[f][0],
+                       h=lambda f: STEP_FAILURES[f][1])
 @pytest.mark.parametrize("fidelity", sorted(STEP_FAILURES))
-def test_step_failure_is_discarded_with_the_state_restored(fmu_path, fidelity):
+def test_step_failure_is_discarded_with_the_state_restored(fmu_check, fidelity):
     """The step must come back as Discard with the start state, and the run continue."""
-    Mz, h, kind = STEP_FAILURES[fidelity]
-    res = run_driver(fmu_path, "fmu_errors.step_failure", fidelity=fidelity, Mz=Mz, h=h)
+    kind = STEP_FAILURES[fidelity][2]
+    res = fmu_check
     assert res["status"] == 2
     assert len(res["msgs"]) == 1 and kind in res["msgs"][0]
     assert res["msgs"][0].startswith("doStep discarded")
@@ -68,8 +71,9 @@ BAD_PARAMETERS = [
 ]
 
 
-def test_invalid_parameters_fail_initialization_with_a_clear_message(fmu_path):
-    res = run_driver(fmu_path, "fmu_errors.invalid_parameters", cases=BAD_PARAMETERS)
+@pytest.mark.fmu_check("fmu_errors.invalid_parameters", cases=BAD_PARAMETERS)
+def test_invalid_parameters_fail_initialization_with_a_clear_message(fmu_check):
+    res = fmu_check
     for (params, expected), (exit_st, init_log, step_st, step_log, theta) in zip(
             BAD_PARAMETERS, res["out"]):
         # pythonfmu 0.7.0 ignores exit_initialization_mode's return value and turns any
@@ -84,13 +88,15 @@ def test_invalid_parameters_fail_initialization_with_a_clear_message(fmu_path):
         assert "not initialized" in step_log[0][1] and expected in step_log[0][1]
 
 
-def test_percent_in_a_message_reaches_a_c_host_unmangled(fmu_path):
-    res = run_driver(fmu_path, "fmu_errors.percent_in_message")
+@pytest.mark.fmu_check("fmu_errors.percent_in_message")
+def test_percent_in_a_message_reaches_a_c_host_unmangled(fmu_check):
+    res = fmu_check
     assert "got '50%d%s%n'" in res["log"][0][1]
 
 
-def test_parameters_are_fixed_after_initialization(fmu_path):
-    res = run_driver(fmu_path, "fmu_errors.fixed_after_initialization")
+@pytest.mark.fmu_check("fmu_errors.fixed_after_initialization")
+def test_parameters_are_fixed_after_initialization(fmu_check):
+    res = fmu_check
     assert res["values"] == [0.06, "full"]
     assert [s for s, _ in res["log"]] == [3, 3]
     assert "parameter maxh is fixed after initialization" in res["log"][0][1]

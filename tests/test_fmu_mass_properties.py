@@ -25,9 +25,10 @@ def _reference(**params):
     return [props.mass, props.inertia, props.l_com]
 
 
+@pytest.mark.fmu_check("fmu_mass_properties.in_and_after_initialization")
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_mass_properties_of_the_mesh_in_and_after_initialization(fmu_path, fidelity):
-    res = run_driver(fmu_path, "fmu_mass_properties.in_and_after_initialization", fidelity=fidelity)
+def test_mass_properties_of_the_mesh_in_and_after_initialization(fmu_check, fidelity):
+    res = fmu_check
     ref = _reference(maxh=0.06)
     assert res["errors"] == []
     for key in ("init_mode", "after_init", "after_steps"):
@@ -37,11 +38,12 @@ def test_mass_properties_of_the_mesh_in_and_after_initialization(fmu_path, fidel
     assert l2 == pytest.approx(ref[2], rel=1e-15)  # uniform density: same centre of mass
 
 
-def test_mass_properties_follow_the_geometry_and_survive_bad_values(fmu_path):
+@pytest.mark.fmu_check("fmu_mass_properties.geometry_and_bad_values")
+def test_mass_properties_follow_the_geometry_and_survive_bad_values(fmu_check):
     """A longer pendulum moves the centre of mass out; an invalid parameter set in
     initialization mode gives NaN with a Warning (never a crash), and the FMU still
     initializes once the value is corrected."""
-    res = run_driver(fmu_path, "fmu_mass_properties.geometry_and_bad_values")
+    res = fmu_check
     ref_long = _reference(maxh=0.06, l_center=0.3)
     assert res["long"] == pytest.approx(ref_long, rel=1e-15)
     assert res["long"][2] > _reference(maxh=0.06)[2]
@@ -53,7 +55,8 @@ def test_mass_properties_follow_the_geometry_and_survive_bad_values(fmu_path):
 
 def test_controller_plant_reads_the_fmu_mass_properties(fmu_path):
     """`FMUPlant.rigid_properties()` finds the names it looks for and uses the FMU's values:
-    the mesh fallback is disabled in the driver, so a name mismatch would fail here."""
+    the mesh fallback is disabled in the driver, so a name mismatch would fail here. A process
+    of its own: the plant extracts and imports the FMU's copy itself, as a user's master does."""
     res = run_driver(fmu_path, "fmu_mass_properties.controller_plant")
     assert res["names"] == list(NAMES)
     assert res["props"][:3] == res["direct"]

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmu_helpers import FIDELITIES, run_driver
+from fmu_helpers import FIDELITIES
 
 RESOURCES = Path(__file__).resolve().parent / "resources"
 
@@ -37,18 +37,24 @@ def read_table(path):
     return {n: data[:, i] for i, n in enumerate(names)}
 
 
+def _settings(fidelity):
+    return json.loads((RESOURCES / f"{fidelity}_settings.json").read_text())
+
+
+@pytest.mark.fmu_check("reference.simulate", timeout=300,
+                       input_csv=lambda f: str(RESOURCES / f"{f}_in.csv"),
+                       start_values=lambda f: _settings(f)["start_values"],
+                       stop_time=lambda f: _settings(f)["stop_time"],
+                       H=lambda f: _settings(f)["H"], outputs=lambda f: _settings(f)["outputs"])
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_fmu_reproduces_the_reference_trajectory(fmu_path, fidelity):
-    settings = json.loads((RESOURCES / f"{fidelity}_settings.json").read_text())
+def test_fmu_reproduces_the_reference_trajectory(fmu_check, fidelity):
+    settings = _settings(fidelity)
     ref = read_table(RESOURCES / f"{fidelity}_ref.csv")
     assert settings["start_values"]["fidelity"] == fidelity
     n = round(settings["stop_time"] / settings["H"]) + 1
     assert len(ref["time"]) == n  # one row per communication step
     assert set(settings["tolerance"]) == {"time", *settings["outputs"]} == set(ref)
-    out = run_driver(fmu_path, "reference.simulate", timeout=300,
-                     input_csv=str(RESOURCES / f"{fidelity}_in.csv"),
-                     start_values=settings["start_values"], stop_time=settings["stop_time"],
-                     H=settings["H"], outputs=settings["outputs"])
+    out = fmu_check
     assert len(out["time"]) == n, "fmpy inserted or dropped communication points"
     failures = []
     for name, tol in settings["tolerance"].items():

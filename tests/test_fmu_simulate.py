@@ -1,10 +1,10 @@
 """fmpy.simulate_fmu drives the FMU end to end with a piecewise-constant input signal for Mz."""
 import numpy as np
+import pytest
 
-from fmu_helpers import run_driver
 
-
-def test_simulate_fmu_with_an_input_signal(fmu_path):
+@pytest.mark.fmu_check("fmu_simulate.input_signal")
+def test_simulate_fmu_with_an_input_signal(fmu_check):
     """Mz = 0.2 N m until t = 0.105 s, then −0.2 N m. fmpy adds a communication point at the
     input event, so the run also exercises variable step sizes (0.005 around the switch); a
     hand-written master on the same time grid with the same held inputs (fmpy's interpolated
@@ -14,7 +14,7 @@ def test_simulate_fmu_with_an_input_signal(fmu_path):
     Measured: the hand loop gives the same bits as simulate_fmu (was: within 1e-12); θ against
     the rigid ODE of the same mesh differs by 6.1e-8 rad (elastic correction and time error,
     deterministic), bound 1.2e-7, 2x that (was 2e-6)."""
-    res = run_driver(fmu_path, "fmu_simulate.input_signal")
+    res = fmu_check
     t, th, om, en = (np.array(a) for a in res["sim"])
     expected = np.sort(np.append(np.arange(21) * 0.01, 0.105))
     np.testing.assert_allclose(t, expected, atol=1e-12)

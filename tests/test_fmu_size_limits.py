@@ -8,17 +8,17 @@ room for a loaded machine.
 """
 import pytest
 
-from fmu_helpers import run_driver
 
 BAD = [(dict(maxh=0.001), ["about 7.", "dofs", "more than max_dofs = 12000"]),
        (dict(order=12), ["order must be <= 4", "got 12"]),
        (dict(max_dofs=1000), ["more than max_dofs = 1000"])]
 
 
+@pytest.mark.fmu_check("fmu_size_limits.refuse_then_reset", bad_sets=[b for b, _ in BAD],
+                       timeout=300)
 @pytest.mark.parametrize("fidelity", ["full", "reduced", "auto"])
-def test_oversized_and_absurd_sets_are_refused_fast_and_reset_recovers(fmu_path, fidelity):
-    res = run_driver(fmu_path, "fmu_size_limits.refuse_then_reset", fidelity=fidelity,
-                     bad_sets=[b for b, _ in BAD], timeout=300)
+def test_oversized_and_absurd_sets_are_refused_fast_and_reset_recovers(fmu_check, fidelity):
+    res = fmu_check
     for (bad, words), (st, elapsed, errors, refused, reset, ok, stepped, theta) in zip(
             BAD, res["out"]):
         assert st in (0, 3) and elapsed < 10.0, (bad, elapsed)

@@ -17,9 +17,10 @@ COARSE = dict(maxh=0.06)
 ENERGY_DRIFT_3_STEPS = {"full": 1e-10, "reduced": 1.1e-12, "rigid": 1e-13}  # relative
 
 
+@pytest.mark.fmu_check("fmu_step_api.lifecycle")
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_lifecycle_outputs_before_and_after_initialization(fmu_path, fidelity):
-    res = run_driver(fmu_path, "fmu_step_api.lifecycle", fidelity=fidelity)
+def test_lifecycle_outputs_before_and_after_initialization(fmu_check, fidelity):
+    res = fmu_check
     assert res["start"] == [0.0, 0.0, fidelity_mod.DEFAULT_DT_MAX, fidelity_mod.DEFAULT_SCHEME,
                             fidelity_mod.DEFAULT_FIDELITY, 2]
     assert res["in_init"] == [0.3, -0.5]  # initial=exact: the parameters' values
@@ -43,8 +44,9 @@ def test_lifecycle_outputs_before_and_after_initialization(fmu_path, fidelity):
     assert res["reread"] == [en2, vm2]  # cached per time point: identical on re-read
 
 
+@pytest.mark.fmu_check("fmu_step_api.trajectory", Mz=0.2, h=0.01, n=30, maxh=0.06)
 @pytest.mark.parametrize("fidelity", ["full", "reduced"])
-def test_constant_torque_matches_rigid_reference(fmu_path, fidelity):
+def test_constant_torque_matches_rigid_reference(fmu_check, fidelity):
     """Mz = 0.2 N m with gravity for 0.3 s vs the rigid ODE of the same mesh.
 
     The difference is the elastic correction plus the time error of dt=0.01 (the reduced model
@@ -52,8 +54,7 @@ def test_constant_torque_matches_rigid_reference(fmu_path, fidelity):
     the 0.3 s at maxh=0.06: max |Δθ| 5.4e-7 rad (full), 2.7e-7 (reduced); max |Δω| 1.8e-6 and
     1.4e-6 rad/s. Deterministic discretization errors: bounds ~1.8x that (were 2e-6 / 2e-5).
     """
-    res = run_driver(fmu_path, "fmu_step_api.trajectory", Mz=0.2, h=0.01, n=30, maxh=0.06,
-                     fidelity=fidelity)
+    res = fmu_check
     from fmu_pendulum import PendulumParams
     from fmu_pendulum.body.geometry import make_mesh
     from fmu_pendulum.rigid import RigidProperties, simulate
@@ -71,13 +72,14 @@ def test_constant_torque_matches_rigid_reference(fmu_path, fidelity):
     np.testing.assert_allclose(traj[:, 1], om[1:], atol=atol_omega, rtol=0)
 
 
-def test_rigid_fidelity_matches_rigid_reference(fmu_path):
+@pytest.mark.fmu_check("fmu_step_api.trajectory", group="rigid", Mz=0.0, h=0.05, n=10, maxh=0.06,
+                       fidelity="rigid", theta0=1.0)
+def test_rigid_fidelity_matches_rigid_reference(fmu_check):
     """The FMU's rigid fidelity is the in-process rigid ODE (DOP853, rtol 1e-12) of the same
     mesh, integrated per communication step instead of over the whole grid. Measured: max |Δθ|
     5.6e-14 rad, |Δα| 3.6e-13 rad/s², |ΔE|/|E| 1.5e-15; bounds 3x that, round-off level (were
     1e-10, 1e-8 and 1e-9)."""
-    res = run_driver(fmu_path, "fmu_step_api.trajectory", Mz=0.0, h=0.05, n=10, maxh=0.06,
-                     fidelity="rigid", theta0=1.0)
+    res = fmu_check
     from fmu_pendulum import PendulumParams
     from fmu_pendulum.body.geometry import make_mesh
     from fmu_pendulum.rigid import RigidProperties, simulate
@@ -96,19 +98,21 @@ def test_rigid_fidelity_matches_rigid_reference(fmu_path):
     assert vm is None or np.isnan(vm)  # a rigid body has no stress: NaN (JSON null)
 
 
+@pytest.mark.fmu_check("fmu_step_api.reset")
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_reset_returns_to_the_initial_state(fmu_path, fidelity):
-    res = run_driver(fmu_path, "fmu_step_api.reset", fidelity=fidelity)
+def test_reset_returns_to_the_initial_state(fmu_check, fidelity):
+    res = fmu_check
     assert res["after_reset"] == [0.0, 0.03]
     assert res["same"] is True  # bit for bit
     assert res["errors"] == []
 
 
+@pytest.mark.fmu_check("fmu_step_api.two_instances")
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_two_instances_in_one_process_are_independent(fmu_path, fidelity):
+def test_two_instances_in_one_process_are_independent(fmu_check, fidelity):
     """Two instances of the same fidelity with different parameters and inputs, interleaved,
     give exactly what each gives alone (no shared model caches between instances)."""
-    res = run_driver(fmu_path, "fmu_step_api.two_instances", fidelity=fidelity)
+    res = fmu_check
     assert res["same"] == [True, True]
     assert res["differ"] is True
 
@@ -121,6 +125,7 @@ def test_instantiate_free_loop_does_not_leak(fmu_path):
     10–20 (allocator arenas; when differs between runs), then level within single jumps of up to
     8.7 MB that come and go. The medians of the two last windows of 5 cycles are compared, which
     single jumps do not move: measured −1.3 to +0.3 MB; a steady leak of 1 MB per cycle adds 5.
+    A process of its own: the memory of other checks would move the baseline.
     """
     res = run_driver(fmu_path, "fmu_step_api.instantiate_free_loop", cycles=30)
     rss = res["rss"]

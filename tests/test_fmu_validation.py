@@ -5,16 +5,18 @@ import pytest
 
 from fmu_pendulum import fidelity as fidelity_mod
 
-from fmu_helpers import FIDELITIES, run_driver
+from fmu_helpers import FIDELITIES
 
 
-def test_validate_fmu_reports_no_problems(fmu_path):
-    res = run_driver(fmu_path, "fmu_validation.validate")
+@pytest.mark.fmu_check("fmu_validation.validate")
+def test_validate_fmu_reports_no_problems(fmu_check):
+    res = fmu_check
     assert res["problems"] == []
 
 
-def test_model_description_declares_interface_and_capabilities(fmu_path):
-    res = run_driver(fmu_path, "fmu_validation.model_description")
+@pytest.mark.fmu_check("fmu_validation.model_description")
+def test_model_description_declares_interface_and_capabilities(fmu_check):
+    res = fmu_check
     assert res["caps"] == ["FEMPendulum", True, True, True]
     v = res["vars"]
     assert v["Mz"][:2] == ["input", "continuous"] and v["Mz"][4:] == ["N.m", "0"]
@@ -54,10 +56,11 @@ def test_archive_holds_only_the_package_pythonfmu_and_binaries(fmu_path):
     assert not [n for n in names if n.startswith("resources/") and not n.endswith((".py", ".txt"))]
 
 
+@pytest.mark.fmu_check("fmu_validation.packaged_copy")
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_fresh_process_runs_the_packaged_copy(fmu_path, fidelity):
+def test_fresh_process_runs_the_packaged_copy(fmu_check, fidelity):
     """One step in a fresh process; the model modules come from the FMU's resources."""
-    res = run_driver(fmu_path, "fmu_validation.packaged_copy", fidelity=fidelity)
+    res = fmu_check
     assert res["init"] == 0 and res["step"] == 0
     assert res["theta"] > 0
     for f in res["files"]:

@@ -11,33 +11,35 @@ splitting checks (same internal steps, irregular steps) run.
 """
 import pytest
 
-from fmu_helpers import FIDELITIES, run_driver
+from fmu_helpers import FIDELITIES
 
 
-def _run(steps, dt_max, fidelity="full"):
+def _run(steps, dt_max):
     """One run of drivers/fmu_variable_step.final_thetas: doSteps of `steps` at Mz = 0.2."""
-    return {"steps": steps, "dt_max": dt_max, "fidelity": fidelity}
+    return {"steps": steps, "dt_max": dt_max}
 
 
+@pytest.mark.fmu_check("fmu_variable_step.final_thetas",
+                       runs=[_run([0.1], 0.01), _run([0.01] * 10, 0.01)])
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_one_step_equals_ten_when_dt_max_splits_them_alike(fmu_path, fidelity):
+def test_one_step_equals_ten_when_dt_max_splits_them_alike(fmu_check, fidelity):
     """dt_max = 0.01 (default): one doStep of 0.1 runs the same ten internal steps as ten
     doSteps of 0.01, so the two agree to round-off. Measured: bit-identical for all three
     fidelities; bound 1e-15 rad (~1000 ulp of θ ≈ 4.5e-3; was 1e-12)."""
-    res = run_driver(fmu_path, "fmu_variable_step.final_thetas",
-                     runs=[_run([0.1], 0.01, fidelity), _run([0.01] * 10, 0.01, fidelity)])
+    res = fmu_check
     a, b = res["th"]
     print(f"{fidelity}: |one − ten| {abs(a - b):.3e}")
     assert abs(a - b) <= 1e-15
 
 
-def test_one_step_agrees_with_ten_within_the_integrator_error(fmu_path):
+@pytest.mark.fmu_check("fmu_variable_step.final_thetas", group="full",
+                       runs=[_run([0.1], 0.1), _run([0.05] * 2, 0.1), _run([0.01] * 10, 0.1)])
+def test_one_step_agrees_with_ten_within_the_integrator_error(fmu_check):
     """dt_max = 0.1: one doStep of 0.1 is one internal step, ten doSteps of 0.01 are ten; they
     must differ by the time error of the 0.1 step, estimated by Richardson extrapolation from
     the 0.1/0.05 pair at 4th order: err(0.1) ≈ 16/15 |θ(0.1) − θ(0.05)|. Measured ratio
     |one − ten| / err_est = 0.998; bounds 0.95 … 1.05 (were 0.5 … 1.5)."""
-    res = run_driver(fmu_path, "fmu_variable_step.final_thetas",
-                     runs=[_run([0.1], 0.1), _run([0.05] * 2, 0.1), _run([0.01] * 10, 0.1)])
+    res = fmu_check
     one, two, ten = res["th"]
     err_est = 16 / 15 * abs(one - two)
     print(f"|one − ten| / err_est = {abs(one - ten) / err_est:.4f}")
@@ -46,18 +48,23 @@ def test_one_step_agrees_with_ten_within_the_integrator_error(fmu_path):
     assert abs(one - ten) >= 0.95 * err_est  # the difference is the integrator error itself
 
 
+IRREGULAR = [0.013, 0.021, 0.004, 0.037, 0.025]  # sums to 0.1
+
+
+def _fine(fidelity):
+    return 0.0005 if fidelity == "reduced" else 0.0025
+
+
+@pytest.mark.fmu_check("fmu_variable_step.final_thetas", runs=lambda f: [
+    _run(IRREGULAR, 0.01), _run([0.01] * 10, 0.01), _run([0.01] * 10, _fine(f))])
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_irregular_steps_stay_within_the_uniform_error(fmu_path, fidelity):
+def test_irregular_steps_stay_within_the_uniform_error(fmu_check, fidelity):
     """Steps of irregular size (all split to internal steps ≤ dt_max = 0.01) land on the same
     time; their error against a fine run is bounded by the uniform dt = 0.01 error, since the
     local errors scale with the step size. Measured |irr − ref| against |uni − ref|: full 1.9e-8
     against 5.6e-8 (ratio 0.34; bound 0.5x the uniform error, was 1.5x + 1e-12); rigid 6.9e-18
     against 1.0e-17, both round-off of DOP853 (bound 3e-17, 3x, was 1.5x uniform + 1e-12)."""
-    irregular = [0.013, 0.021, 0.004, 0.037, 0.025]  # sums to 0.1
-    fine = 0.0005 if fidelity == "reduced" else 0.0025
-    res = run_driver(fmu_path, "fmu_variable_step.final_thetas",
-                     runs=[_run(irregular, 0.01, fidelity), _run([0.01] * 10, 0.01, fidelity),
-                           _run([0.01] * 10, fine, fidelity)])
+    res = fmu_check
     irr, uni, ref = res["th"]
     print(f"{fidelity}: |irr − ref| {abs(irr - ref):.3e}, |uni − ref| {abs(uni - ref):.3e}")
     if fidelity == "reduced":

@@ -2,13 +2,13 @@
 from fmu_instance import Instance
 
 
-def final_thetas(fmu, runs, Mz=0.2):
-    """θ at the end of each run; a run is {"steps": [h, ...], "dt_max": .., "fidelity": ..},
-    on maxh 0.06 at constant Mz, one fresh instance per run."""
+def final_thetas(fmu, runs, Mz=0.2, fidelity="full"):
+    """θ at the end of each run; a run is {"steps": [h, ...], "dt_max": ..}, on maxh 0.06 at
+    constant Mz, one fresh instance per run of `fidelity`."""
     out = []
     for r in runs:
         f = Instance(fmu)
-        assert f.init(maxh=0.06, dt_max=r["dt_max"], fidelity=r["fidelity"]) == 0
+        assert f.init(maxh=0.06, dt_max=r["dt_max"], fidelity=fidelity) == 0
         for h in r["steps"]:
             assert f.step(h, Mz=Mz) == 0, f.log
         out.append(f.get("theta"))

@@ -17,9 +17,13 @@ def read_table(path):
     return {n: [float(r[i]) for r in rows[1:]] for i, n in enumerate(names)}
 
 
-def simulate(fmu, input_csv, start_values, stop_time, H, outputs):
+def simulate(fmu, input_csv, start_values, stop_time, H, outputs, fidelity=None):
     """fmpy.simulate_fmu on the signal of `input_csv` (columns time, Mz; a repeated time is a
-    step), output every H (the communication step); every output column as a list."""
+    step), output every H (the communication step); every output column as a list. `fidelity`,
+    when given, must be the one of start_values (the test's parameter against its settings)."""
+    if fidelity is not None and start_values.get("fidelity") != fidelity:
+        raise ValueError(f"start_values run fidelity {start_values.get('fidelity')!r}, "
+                         f"not {fidelity!r}")
     table = read_table(input_csv)
     signal = np.array(list(zip(table["time"], table["Mz"])),
                       dtype=[("time", np.float64), ("Mz", np.float64)])
