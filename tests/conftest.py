@@ -19,6 +19,7 @@ traceback. A check that must see a process of its own (deserialize in a NEW proc
 of a process) calls `fmu_helpers.run_driver` instead.
 """
 import json
+import traceback
 
 import pytest
 
@@ -37,8 +38,9 @@ def fmu_path() -> str:
     return built_fmu()
 
 
-def _call_of(item) -> tuple[str, DriverCall] | None:
-    """(group, call) of a test item's fmu_check marker, None without one."""
+def _call_of(item) -> tuple[str, DriverCall | DriverError] | None:
+    """(group, call) of a test item's fmu_check marker, None without one; the call is the
+    DriverError of a keyword callable that raised (that test's own failure)."""
     marker = item.get_closest_marker("fmu_check")
     if marker is None:
         return None
@@ -50,7 +52,11 @@ def _call_of(item) -> tuple[str, DriverCall] | None:
     if fidelity is not None:
         group = fidelity
         kwargs = {"fidelity": fidelity, **kwargs}
-    kwargs = {k: v(fidelity) if callable(v) else v for k, v in kwargs.items()}
+    try:
+        kwargs = {k: v(fidelity) if callable(v) else v for k, v in kwargs.items()}
+    except Exception:  # noqa: BLE001 - fails the test whose marker it is
+        return group or "shared", DriverError(f"the arguments of {driver} for {item.nodeid} "
+                                              f"failed:\n{traceback.format_exc()}")
     return group or "shared", DriverCall(driver, kwargs, timeout)
 
 
@@ -67,6 +73,8 @@ class FMUChecks:
 
     def result(self, item):
         group, call = _call_of(item)
+        if isinstance(call, DriverError):
+            return call
         if _key(call) not in self.results:
             self._run_group(group)
         return self.results[_key(call)]
@@ -75,7 +83,8 @@ class FMUChecks:
         calls = {}
         for item in self.items:  # collection order: the batch is the same run after run
             spec = _call_of(item)
-            if spec and spec[0] == group and _key(spec[1]) not in self.results:
+            if (spec and spec[0] == group and isinstance(spec[1], DriverCall)
+                    and _key(spec[1]) not in self.results):
                 calls.setdefault(_key(spec[1]), spec[1])
         for key, out in zip(calls, run_drivers(self.fmu, list(calls.values()))):
             self.results[key] = out

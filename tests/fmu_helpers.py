@@ -76,6 +76,32 @@ def _clean_env(tmp: str, env: dict | None) -> dict:
     return env
 
 
+class _Lines:
+    """The lines of a process's stdout, each waited for until a deadline."""
+
+    def __init__(self, stream):
+        self.stream, self.buf, self.lines = stream, b"", []
+
+    def next(self, deadline: float) -> bytes | None:
+        """The next line (with its newline); None at the deadline, b"" at the end."""
+        while not self.lines:
+            wait = max(0.0, deadline - time.monotonic())
+            ready, _, _ = select.select([self.stream], [], [], wait)
+            if not ready:
+                return None
+            chunk = os.read(self.stream.fileno(), 1 << 16)
+            if not chunk:
+                rest, self.buf = self.buf, b""
+                return rest
+            *lines, self.buf = (self.buf + chunk).split(b"\n")
+            self.lines += [ln + b"\n" for ln in lines]
+        return self.lines.pop(0)
+
+
+def _tail(text: list[bytes], limit: int = 4000) -> str:
+    return b"".join(text)[-limit:].decode(errors="replace")
+
+
 def _one_process(fmu: str, calls: list[DriverCall], env: dict | None) -> list:
     """Run `calls` in order in ONE fresh process; the outcome of each call that got one
     (a result dict or a DriverError), in order. Stops at the first call that times out or during
@@ -89,39 +115,28 @@ def _one_process(fmu: str, calls: list[DriverCall], env: dict | None) -> list:
             proc = subprocess.Popen([sys.executable, str(DRIVERS / "_runner.py"), str(args)],
                                     cwd=tmp, env=_clean_env(tmp, env), stdout=subprocess.PIPE,
                                     stderr=err, start_new_session=True)
-            buf, text = b"", []
-            deadline = time.monotonic() + calls[0].timeout
+            lines, text = _Lines(proc.stdout), []  # text: the current call's own prints
             while len(outcomes) < len(calls):
-                ready, _, _ = select.select([proc.stdout], [], [],
-                                            max(0.0, deadline - time.monotonic()))
-                chunk = os.read(proc.stdout.fileno(), 1 << 16) if ready else None
-                if not chunk:  # timed out (None) or the process ended (b"")
-                    call = calls[len(outcomes)]
-                    if chunk is None:
+                call = calls[len(outcomes)]
+                deadline = time.monotonic() + call.timeout
+                while (line := lines.next(deadline)) and not line.startswith(MARK.encode()):
+                    text.append(line)
+                if not line:  # the deadline (None) or the end of the output (b"")
+                    if line is None:
                         with contextlib.suppress(ProcessLookupError):
                             os.killpg(proc.pid, signal.SIGKILL)
                     rc = proc.wait()
                     err.seek(0)
-                    why = (f"timed out after {call.timeout} s" if chunk is None
+                    why = (f"timed out after {call.timeout} s" if line is None
                            else f"its process ended (rc {rc}) before the result")
-                    outcomes.append(DriverError(
-                        f"FMU driver {call.driver} {why}:\n{b''.join(text)[-4000:].decode(errors='replace')}\n"
-                        f"{err.read()[-4000:]}"))
+                    outcomes.append(DriverError(f"FMU driver {call.driver} {why}:\n"
+                                                f"{_tail(text)}\n{err.read()[-4000:]}"))
                     return outcomes
-                buf += chunk
-                *lines, buf = buf.split(b"\n")
-                for line in lines:
-                    if not line.startswith(MARK.encode()):
-                        text.append(line + b"\n")
-                        continue
-                    out = json.loads(line[len(MARK):])
-                    call = calls[out["id"]]
-                    outcomes.append(out["result"] if "result" in out else DriverError(
-                        f"FMU driver {call.driver} failed:\n{b''.join(text)[-4000:].decode(errors='replace')}\n"
-                        f"{out['error']}"))
-                    text = []
-                    if len(outcomes) < len(calls):
-                        deadline = time.monotonic() + calls[len(outcomes)].timeout
+                out = json.loads(line[len(MARK):])
+                outcomes.append(out["result"] if "result" in out else DriverError(
+                    f"FMU driver {call.driver} failed:\n{_tail(text)}\n{out['error']}"))
+                text = []
+            proc.stdout.close()
             proc.wait()
     return outcomes
 
