@@ -37,4 +37,4 @@ def test_auto_follows_the_full_only_run(res):
 @hand_over
 @pytest.mark.parametrize("k", [SWITCH - 1, SWITCH + 1])
 def test_serialized_state_replays_bit_for_bit_across_the_switch(res, k):
-    assert res["replays"][str(k)] == res["traj"][k:]
+    assert res["replays"][str(k)] == res["outputs"][k:]  # every output

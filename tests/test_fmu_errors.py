@@ -26,29 +26,51 @@ def test_bad_steps_are_discarded_logged_and_lose_nothing(fmu_check, fidelity):
     assert res["continued"] is True
 
 
-# a finite torque the model cannot step: full — 1e7 N m over 0.01 s (advance sub-steps by
-# rotation since 6e97c06, so 1e4 N m over 0.1 s now grinds on for minutes), Newton diverges
-# after the halvings (measured 4.8 s, 1178 iterations, at maxh 0.06); reduced — 1e300 N m
-# overflows the state (a NewtonFailure subclass, or the ValueError of the NaN sub-step count)
-# (torque [N m], step [s], the failure's kind in the log): 1e7 N m would need 1e5 internal
-# steps (refused by the shared step rule); 1e4 N m spins the reduced model past its validity
-# (spin rate > 0.2 Ω₁) within the step, a reduced-model failure, not a Newton one
-STEP_FAILURES = {"full": (1e7, 0.01, "step refused"),
-                 "reduced": (1e4, 0.01, "reduced-model step failure")}
+# the shared step rule (stepping.internal_steps): 1e7 N m over 0.01 s would need 1e5 internal
+# steps (more than MAX_INTERNAL_STEPS), refused before any model work, for every fidelity
+REFUSED = (1e7, 0.01)
 
 
-@pytest.mark.fmu_check("fmu_errors.step_failure", Mz=lambda f: STEP_FAILURES[f][0],
-                       h=lambda f: STEP_FAILURES[f][1])
-@pytest.mark.parametrize("fidelity", sorted(STEP_FAILURES))
-def test_step_failure_is_discarded_with_the_state_restored(fmu_check, fidelity):
-    """The step must come back as Discard with the start state, and the run continue."""
-    kind = STEP_FAILURES[fidelity][2]
+@pytest.mark.fmu_check("fmu_errors.step_failure", Mz=REFUSED[0], h=REFUSED[1])
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_a_step_beyond_the_internal_step_limit_is_refused_and_loses_nothing(fmu_check, fidelity):
     res = fmu_check
     assert res["status"] == 2
-    assert len(res["msgs"]) == 1 and kind in res["msgs"][0]
+    assert len(res["msgs"]) == 1 and res["msgs"][0].startswith("doStep discarded")
+    assert "(step refused: the step would need 1.13e+05 internal steps" in res["msgs"][0]
+    assert res["same"] is True and res["continued"] is True
+
+
+# steps a model tries and cannot take: (parameters, torque [N m], step [s], the failure's kind
+# in the log). The soft body (E = 1e7 Pa, gravity off) under 100 N m for 0.05 s (29 internal
+# steps by the rotation rule): the full model's Newton diverges at the first stage of the first
+# internal step and again at each of its 6 halvings (measured 7 x 22-24 iterations, 302
+# line-search cuts; 2.6-4.2 s for the doStep on this loaded 2-core machine, printed). Fidelity
+# auto runs that body on the full model from its first step (beyond the reduced model's range),
+# so its step fails the same way. The reduced model: 1e4 N m spins it past its validity (spin
+# rate > 0.2 Ω₁) within the step.
+SOFT = dict(E=1e7, gravity=False)
+STEP_FAILURES = {"full": (SOFT, 100.0, 0.05, "Newton failure: Newton diverges"),
+                 "auto": (SOFT, 100.0, 0.05, "Newton failure: Newton diverges"),
+                 "reduced": ({}, 1e4, 0.01, "reduced-model step failure")}
+
+
+@pytest.mark.fmu_check("fmu_errors.step_failure", params=lambda f: STEP_FAILURES[f][0],
+                       Mz=lambda f: STEP_FAILURES[f][1], h=lambda f: STEP_FAILURES[f][2])
+@pytest.mark.parametrize("fidelity", sorted(STEP_FAILURES))
+def test_step_failure_is_discarded_with_the_state_restored(fmu_check, fidelity):
+    """The model really tries the step and fails: Discard with the reason logged, every output
+    and the serialized state as before, and the run goes on (smaller steps) bit for bit as if
+    the step had not been tried."""
+    kind = STEP_FAILURES[fidelity][3]
+    res = fmu_check
+    print(f"{fidelity}: the failing doStep took {res['seconds']:.2f} s")
+    assert res["status"] == 2
+    assert len(res["msgs"]) == 1 and f"({kind}" in res["msgs"][0], res["msgs"]
     assert res["msgs"][0].startswith("doStep discarded")
     assert "state restored to the start of the step" in res["msgs"][0]
     assert res["same"] is True and res["continued"] is True
+    assert res["active"] == {"full": 2, "auto": 2, "reduced": 1}[fidelity]
 
 
 BAD_PARAMETERS = [

@@ -14,6 +14,7 @@ import pytest
 
 from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
 from fmu_pendulum.reduced.model import ReducedPendulum
+from fmu_pendulum.state_codec import encode_state
 from pendulum_lab.tip import head_mean_vector, tip_deflection
 
 VERY_SOFT = PendulumParams(E=1e7, maxh=0.06)
@@ -83,8 +84,10 @@ def test_validity_rule():
     assert 20.0 < soft.spin_limit < 25.0           # 22.8 rad/s = 0.175 Ω₁
     vs = ReducedPendulum(VERY_SOFT, 0.05, mesh=None)
     assert vs.validity_margin() < 0.0
+    before = encode_state(vs.get_state())
     with pytest.raises(ReducedStepFailure, match="deflection ratio"):
         vs.advance(0.0, 0.01, 0.01)
+    assert encode_state(vs.get_state()) == before  # every field, arrays bit for bit
     assert vs.t == 0.0 and vs.theta == 0.05
 
 

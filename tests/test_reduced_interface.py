@@ -10,15 +10,12 @@ from fmu_pendulum import PendulumParams
 from pendulum_lab.statics import static_sag
 from fmu_pendulum.body.material import NeoHookean
 from fmu_pendulum.reduced.model import ReducedPendulum
+from fmu_pendulum.state_codec import encode_state
 
 
 @pytest.fixture(scope="module")
 def model():
     return ReducedPendulum(PendulumParams(maxh=0.06), theta0=0.5, omega0=1.0)
-
-
-def _snapshot(m):
-    return (m.t, m.theta, m.omega, m.energy()["total"], m.get_state())
 
 
 def test_state_roundtrip_is_bit_identical_and_a_copy(model):
@@ -58,23 +55,23 @@ def test_advance_lands_on_t_plus_H_and_equals_equal_steps(model):
 def test_bad_input_raises_and_keeps_state(model, Mz, dt):
     model.reset()
     model.step(0.1, 1e-3)
-    before = model.get_state()
+    before = encode_state(model.get_state())  # every field, arrays bit for bit
     with pytest.raises(ValueError):
         model.step(Mz, dt)
     with pytest.raises(ValueError):
         model.advance(Mz, dt if dt != 1e-3 else 0.01, 1e-3)
-    after = model.get_state()
-    assert (after.t, after.theta, after.L) == (before.t, before.theta, before.L)
-    assert np.array_equal(after.q, before.q) and np.array_equal(after.v, before.v)
+    assert encode_state(model.get_state()) == before
 
 
 def test_advance_rejects_bad_dt_max_and_set_state_foreign_state(model):
+    before = encode_state(model.get_state())
     with pytest.raises(ValueError):
         model.advance(0.1, 0.01, 0.0)
     s = model.get_state()
     s.q = np.zeros(s.q.size + 1)
     with pytest.raises(ValueError):
         model.set_state(s)
+    assert encode_state(model.get_state()) == before  # both refusals keep the whole state
 
 
 def test_reset_returns_to_initial_state(model):

@@ -11,11 +11,15 @@ def torque(k):
     return 0.1 if k < 30 else 0.6
 
 
-def _run(inst, k0, n):
+def _run(inst, k0, n, outputs=None):
+    """Steps k0 .. n-1: [θ, ω, tip deflection, active model] after each; every output after
+    each appended to `outputs` if given."""
     out = []
     for k in range(k0, n):
         assert inst.step(H, Mz=torque(k)) == 0, inst.log[-3:]
         out.append(inst.get("theta", "omega", "tip_deflection") + [inst.get("fidelity_active")])
+        if outputs is not None:
+            outputs.append(inst.outputs())
     return out
 
 
@@ -24,13 +28,11 @@ def hand_over(fmu, snapshots):
     and replay each into a new instance."""
     auto = Instance(fmu, "auto")
     assert auto.init(fidelity="auto", **PARAMS) == 0
-    states, traj = {}, []
+    states, traj, outputs = {}, [], []
     for k in range(N):
         if k in snapshots:
-            s = auto.fmu.getFMUstate()
-            states[k] = bytes(auto.fmu.serializeFMUstate(s))
-            auto.fmu.freeFMUstate(s)
-        traj += _run(auto, k, k + 1)
+            states[k] = auto.state_bytes()
+        traj += _run(auto, k, k + 1, outputs)
     log = [m for s, m in auto.log]
     auto.free()
     full = Instance(fmu, "full")
@@ -45,7 +47,9 @@ def hand_over(fmu, snapshots):
         inst.fmu.setFMUstate(s)
         inst.fmu.freeFMUstate(s)
         inst.t = k * H
-        replays[str(k)] = _run(inst, k, N)
+        replayed = []
+        _run(inst, k, N, replayed)
+        replays[str(k)] = replayed
         inst.free()
-    return {"traj": traj, "ref": ref, "log": log, "replays": replays,
+    return {"traj": traj, "outputs": outputs, "ref": ref, "log": log, "replays": replays,
             "bytes": {str(k): len(base64.b64encode(v)) for k, v in states.items()}}

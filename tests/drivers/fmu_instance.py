@@ -47,6 +47,7 @@ class Instance:
 
         self.md, unzipdir = _unpacked(fmu)
         self.vars = {v.name: v for v in self.md.modelVariables}
+        self.output_names = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.log: list[tuple[int, str]] = []
 
         def logger(component, instance, status, category, message):
@@ -89,6 +90,24 @@ class Instance:
             out.append(val.decode() if isinstance(val, bytes) else val)
         return out[0] if len(out) == 1 else out
 
+    def outputs(self) -> dict:
+        """Every output variable, Reals as float.hex: equal dicts are the same outputs bit for
+        bit (NaN equal to NaN, −0.0 not equal to 0.0). Reading computes the lazy ones."""
+        out = {}
+        for name in self.output_names:
+            v = self.get(name)
+            out[name] = v.hex() if isinstance(v, float) else v
+        return out
+
+    def state_bytes(self) -> bytes:
+        """The FMU's whole state as serializeFMUstate gives it (model state, time, input,
+        parameters)."""
+        s = self.fmu.getFMUstate()
+        try:
+            return bytes(self.fmu.serializeFMUstate(s))
+        finally:
+            self.fmu.freeFMUstate(s)
+
     def status(self, fn, *args):
         """Call fn; return (FMI status, value): fmpy raises for status > Warning."""
         try:
@@ -121,6 +140,14 @@ class Instance:
         for _ in range(n):
             assert self.step(h, Mz) == 0, self.log[-3:]
             out.append(self.get("theta", "omega"))
+        return out
+
+    def trace(self, Mz: float, h: float, n: int):
+        """n steps of h at constant Mz; every output after each (`outputs`)."""
+        out = []
+        for _ in range(n):
+            assert self.step(h, Mz) == 0, self.log[-3:]
+            out.append(self.outputs())
         return out
 
     def errors(self):

@@ -8,11 +8,17 @@ REPLAY = [(0.3, 0.01), (-0.2, 0.02), (0.0, 0.005), (0.5, 0.015)]
 
 
 def replay(inst):
+    """Every output after each step of REPLAY."""
     out = []
     for Mz, h in REPLAY:
         assert inst.step(h, Mz=Mz) == 0, inst.log[-2:]
-        out.append(inst.get("theta", "omega", "alpha", "energy"))
+        out.append(inst.outputs())
     return out
+
+
+def whole(inst):
+    """Every output and the serialized state: what a refused setFMUstate must keep."""
+    return [inst.outputs(), base64.b64encode(inst.state_bytes()).decode()]
 
 
 def rollback(fmu, fidelity):
@@ -89,11 +95,11 @@ def corrupt_state(fmu):
     inst = Instance(fmu)
     assert inst.init(maxh=0.06, fidelity="rigid") == 0
     inst.run(0.1, 0.01, 2)
-    before = inst.get("theta", "omega")
+    before = whole(inst)
     bad = inst.fmu.deSerializeFMUstate(b"not a state")
     n = len(inst.log)
     st, _ = inst.status(inst.fmu.setFMUstate, bad)
-    result = {"status": st, "msgs": inst.log[n:], "same": inst.get("theta", "omega") == before}
+    result = {"status": st, "msgs": inst.log[n:], "same": whole(inst) == before}
     result["step"] = inst.step(0.01, Mz=0.1)
     inst.free()
     return result
@@ -105,14 +111,14 @@ def old_format_state(fmu):
     inst = Instance(fmu)
     assert inst.init(maxh=0.06, fidelity="rigid") == 0
     inst.run(0.1, 0.01, 2)
-    before = inst.get("theta", "omega")
+    before = whole(inst)
     doc = json.loads(bytes(inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())).decode())
     doc["format"] = "FEMPendulum-state-1"
     doc["model"]["__dataclass__"] = "fmu_pendulum.rigid:RigidState"
     n = len(inst.log)
     bad = inst.fmu.deSerializeFMUstate(json.dumps(doc).encode())
     st, _ = inst.status(inst.fmu.setFMUstate, bad)
-    result = {"status": st, "msgs": inst.log[n:], "same": inst.get("theta", "omega") == before}
+    result = {"status": st, "msgs": inst.log[n:], "same": whole(inst) == before}
     result["step"] = inst.step(0.01, Mz=0.1)
     inst.free()
     return result

@@ -15,6 +15,7 @@ def lifecycle(fmu, fidelity):
     result["steps"] = [inst.step(0.01, Mz=0.0) for _ in range(3)]
     result["after_steps"] = inst.get("theta", "omega", "alpha", "energy", "sigma_vm_max")
     result["reread"] = inst.get("energy", "sigma_vm_max")
+    result["active"] = inst.get("fidelity_active")
     result["errors"] = inst.errors()
     inst.free()
     return result
@@ -33,11 +34,11 @@ def reset(fmu, fidelity):
     """Five steps, fmi2Reset, initialize again, the same five steps."""
     inst = Instance(fmu)
     assert inst.init(maxh=0.06, theta0=0.2, fidelity=fidelity) == 0
-    first = inst.run(0.1, 0.01, 5)
+    first = [inst.outputs()] + inst.trace(0.1, 0.01, 5)
     inst.fmu.reset()
     result = {"after_reset": inst.get("theta", "maxh")}  # back to defaults: not initialized
     assert inst.init(maxh=0.06, theta0=0.2, fidelity=fidelity) == 0
-    second = inst.run(0.1, 0.01, 5)
+    second = [inst.outputs()] + inst.trace(0.1, 0.01, 5)
     result["same"] = first == second
     result["errors"] = inst.errors()
     inst.free()
@@ -45,25 +46,24 @@ def reset(fmu, fidelity):
 
 
 def two_instances(fmu, fidelity):
-    """Two instances interleaved with different parameters and inputs, then each alone."""
+    """Two instances interleaved with different parameters and inputs, then each alone: every
+    output after each step."""
     a, b = Instance(fmu, "a"), Instance(fmu, "b")
     assert a.init(maxh=0.06, fidelity=fidelity) == 0
     assert b.init(maxh=0.06, gravity=False, fidelity=fidelity, theta0=0.5) == 0
     ta, tb = [], []
     for _ in range(4):  # interleaved, different inputs
-        assert a.step(0.01, Mz=0.2) == 0
-        assert b.step(0.01, Mz=-0.1) == 0
-        ta.append(a.get("theta", "omega"))
-        tb.append(b.get("theta", "omega"))
+        ta += a.trace(0.2, 0.01, 1)
+        tb += b.trace(-0.1, 0.01, 1)
     a.free()
     b.free()
     sa = Instance(fmu, "sa")
     assert sa.init(maxh=0.06, fidelity=fidelity) == 0
-    ra = sa.run(0.2, 0.01, 4)
+    ra = sa.trace(0.2, 0.01, 4)
     sa.free()
     sb = Instance(fmu, "sb")
     assert sb.init(maxh=0.06, gravity=False, theta0=0.5, fidelity=fidelity) == 0
-    rb = sb.run(-0.1, 0.01, 4)
+    rb = sb.trace(-0.1, 0.01, 4)
     sb.free()
     return {"same": [ta == ra, tb == rb], "differ": ta != tb}
 
