@@ -35,7 +35,7 @@ REPO = TESTS.parent
 DRIVERS = TESTS / "drivers"
 MARK = "@@RESULT@@"  # the line prefix drivers/_runner.py prints the result after
 # every model fidelity the FMU offers; the FMU behaviours must hold for each (issue 6)
-FIDELITIES = ("full", "reduced", "rigid")
+FIDELITIES = ("full", "reduced", "rigid", "auto")
 
 
 def build_fmu(dest: str | os.PathLike) -> str:

@@ -8,7 +8,8 @@ Every column must agree within the atol in <fidelity>_settings.json: the larger 
 round-off sensitivity and 50× the spread over OpenBLAS kernels, both measured by
 `make_references.py --sensitivity` (θ0 + 1e-15 rad, Mz × (1 + 2^-52), OPENBLAS_CORETYPE;
 reruns are bit-identical), e.g. θ 3e-12 rad for full (sensitivity 2.1e-14), 2e-13 reduced,
-1e-13 rigid. The kernel spread is what another CPU changes: the reduced energy written on the
+1e-13 rigid, 3e-13 auto (the default: this input stays in the reduced model's range, so auto
+gives the reduced numbers bit for bit; its fidelity_active column, exact, pins that). The kernel spread is what another CPU changes: the reduced energy written on the
 reference machine is 7.6e-13 J off on an AMD EPYC, within its 9e-12 J. A 1e-3 change of ρ or
 g moves θ by 7e-4 and 2e-3 rad; a 1e-3 change of E moves the full model's θ by 1.0e-9 rad (330×
 its tolerance) and its energy by 4.5e-8 J (2.2×), the reduced model's θ by 4.6e-8 rad; the

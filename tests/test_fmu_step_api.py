@@ -14,7 +14,8 @@ from fmu_pendulum import fidelity as fidelity_mod
 from fmu_helpers import FIDELITIES, run_driver
 
 COARSE = dict(maxh=0.06)
-ENERGY_DRIFT_3_STEPS = {"full": 1e-10, "reduced": 1.1e-12, "rigid": 1e-13}  # relative
+ENERGY_DRIFT_3_STEPS = {"full": 1e-10, "reduced": 1.1e-12, "rigid": 1e-13,  # relative
+                        "auto": 1.1e-12}  # auto runs the reduced model here
 
 
 @pytest.mark.fmu_check("fmu_step_api.lifecycle")
@@ -25,7 +26,7 @@ def test_lifecycle_outputs_before_and_after_initialization(fmu_check, fidelity):
                             fidelity_mod.DEFAULT_FIDELITY, 2]
     assert res["in_init"] == [0.3, -0.5]  # initial=exact: the parameters' values
     th, om, al, en, vm = res["after_init"]
-    # measured: exactly the start values for all three (bound 1e-15, was 1e-12)
+    # measured: exactly the start values for every fidelity (bound 1e-15, was 1e-12)
     assert abs(th - 0.3) < 1e-15 and abs(om + 0.5) < 1e-15
     assert al < 0  # gravity pulls a pendulum at θ = 0.3 back
     assert np.isfinite(en)
@@ -34,7 +35,9 @@ def test_lifecycle_outputs_before_and_after_initialization(fmu_check, fidelity):
     assert th2 < th and om2 < om  # swinging down towards θ = 0 and speeding up
     # no torque: energy conserved (energy-momentum FEM scheme; exact flows of the reduced
     # model; DOP853 at rtol 1e-12 for the rigid ODE). Measured |ΔE|/|E|: full 2.9e-11 (the
-    # Newton error), reduced 3.6e-13, rigid 0; bounds 3x that (rigid: 1e-13, a few hundred ulp)
+    # Newton error), reduced 3.6e-13, rigid 0; bounds 3x that (rigid: 1e-13, a few hundred ulp);
+    # auto runs the reduced model on the steel body (3.8e-13)
+    assert res["active"] == {"rigid": 0, "reduced": 1, "full": 2, "auto": 1}[fidelity]
     print(f"{fidelity}: |ΔE|/|E| after 3 free steps {abs(en2 - en) / abs(en):.3e}")
     assert abs(en2 - en) < ENERGY_DRIFT_3_STEPS[fidelity] * abs(en)
     if fidelity == "rigid":

@@ -7,11 +7,17 @@ the test itself rather than fixed numbers. The Richardson bound assumes one clea
 error term, which holds for the full model's composition; the reduced model (Strang splitting
 around a sub-stepped Yoshida rigid flow, θ error ≤ 3e-7 rad up to 0.1 s steps, docs/reduced.md)
 and the rigid ODE (adaptive DOP853) have no such single-order error, so for them only the
-splitting checks (same internal steps, irregular steps) run.
+splitting checks (same internal steps, irregular steps) run. Fidelity auto runs the reduced
+model on this scene (the steel body at 0.2 N m is well inside its range; fidelity_active
+checked), so the reduced model's bounds apply to it.
 """
 import pytest
 
 from fmu_helpers import FIDELITIES
+
+# the model each fidelity runs here; fidelity_active codes 0 rigid, 1 reduced, 2 full
+MODEL = {"full": "full", "reduced": "reduced", "rigid": "rigid", "auto": "reduced"}
+CODE = {"rigid": 0, "reduced": 1, "full": 2}
 
 
 def _run(steps, dt_max):
@@ -24,10 +30,11 @@ def _run(steps, dt_max):
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_one_step_equals_ten_when_dt_max_splits_them_alike(fmu_check, fidelity):
     """dt_max = 0.01 (default): one doStep of 0.1 runs the same ten internal steps as ten
-    doSteps of 0.01, so the two agree to round-off. Measured: bit-identical for all three
-    fidelities; bound 1e-15 rad (~1000 ulp of θ ≈ 4.5e-3; was 1e-12)."""
+    doSteps of 0.01, so the two agree to round-off. Measured: bit-identical for every
+    fidelity; bound 1e-15 rad (~1000 ulp of θ ≈ 4.5e-3; was 1e-12)."""
     res = fmu_check
     a, b = res["th"]
+    assert res["active"] == [CODE[MODEL[fidelity]]] * 2
     print(f"{fidelity}: |one − ten| {abs(a - b):.3e}")
     assert abs(a - b) <= 1e-15
 
@@ -52,7 +59,7 @@ IRREGULAR = [0.013, 0.021, 0.004, 0.037, 0.025]  # sums to 0.1
 
 
 def _fine(fidelity):
-    return 0.0005 if fidelity == "reduced" else 0.0025
+    return 0.0005 if MODEL[fidelity] == "reduced" else 0.0025
 
 
 @pytest.mark.fmu_check("fmu_variable_step.final_thetas", runs=lambda f: [
@@ -66,15 +73,16 @@ def test_irregular_steps_stay_within_the_uniform_error(fmu_check, fidelity):
     against 1.0e-17, both round-off of DOP853 (bound 3e-17, 3x, was 1.5x uniform + 1e-12)."""
     res = fmu_check
     irr, uni, ref = res["th"]
+    assert res["active"] == [CODE[MODEL[fidelity]]] * 3
     print(f"{fidelity}: |irr − ref| {abs(irr - ref):.3e}, |uni − ref| {abs(uni - ref):.3e}")
-    if fidelity == "reduced":
+    if MODEL[fidelity] == "reduced":
         # the reduced model's error is not monotonic in the step (Strang splitting against the
         # ~1 kHz modes; measured uniform 0.01/0.008/0.0065/0.005: 2.0e-10, 2.4e-10, 1.4e-9,
         # 5.8e-11 rad) and changing the step size costs more (measured 8.6e-9 here): bounded
         # by 2.3x the measured 8.6e-9 (deterministic; was 5e-8, 3x its documented θ error at
         # 10 ms steps, 1.6e-8 rad, docs/reduced.md)
         assert abs(irr - ref) <= 2e-8
-    elif fidelity == "rigid":
+    elif MODEL[fidelity] == "rigid":
         assert abs(irr - ref) <= 3e-17
     else:
         assert abs(irr - ref) <= 0.5 * abs(uni - ref)

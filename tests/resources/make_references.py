@@ -43,7 +43,9 @@ H = 0.01
 STOP_TIME = 1.0
 OUTPUTS = {"full": ("theta", "omega", "alpha", "energy", "sigma_vm_max"),
            "reduced": ("theta", "omega", "alpha", "energy", "sigma_vm_max"),
-           "rigid": ("theta", "omega", "alpha", "energy")}  # a rigid body has no stress (NaN)
+           "rigid": ("theta", "omega", "alpha", "energy"),  # a rigid body has no stress (NaN)
+           # auto: which model computed each step too (a hand-over moved is a changed run)
+           "auto": ("theta", "omega", "alpha", "energy", "sigma_vm_max", "fidelity_active")}
 # coarse mesh: the full run costs ~2–3 s; the default dt_max 0.04 gives one internal step per
 # H = 0.01, i.e. scheme "auto" runs Yoshida's composition
 START_VALUES = {f: {"fidelity": f, "maxh": 0.06, "dt_max": 0.04, "scheme": "auto",
@@ -93,6 +95,19 @@ TOLERANCES: dict[str, dict[str, dict]] = {
         "alpha": _tol(4e-12, "3.9e-14 rad/s2", "2.1e-14", "0 (no elasticity)", "3.9e-2",
                       "1.1e-1"),
         "energy": _tol(2e-13, "1.3e-15 J", "8.9e-16", "0 (no elasticity)", "2.1e-3", "1.9e-3"),
+    },
+    "auto": {  # the default; this input stays in the reduced model's range: the reduced numbers
+        # bit for bit (measured 2026-12-18), its own round-off and kernel probe all the same
+        "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
+        "theta": _tol(3e-13, "2.3e-15 rad", "4.6e-15", "2.9e-8", "7.2e-4", "2.2e-3"),
+        "omega": _tol(2e-12, "1.5e-14 rad/s", "2.8e-14", "2.3e-6", "4.7e-3", "1.6e-2"),
+        "alpha": _tol(2e-11, "5.7e-14 rad/s2", "3.3e-13", "1.3e-4", "3.9e-2", "1.1e-1"),
+        "energy": _tol(2e-11, "5.1e-15 J", "2.8e-13", "4.2e-5", "2.1e-3", "1.9e-3"),
+        "sigma_vm_max": _tol(6.0, "4.8e-3 Pa (of 1.2e7)", "0.11", "1.3e7", "8.7e6", "2.4e3"),
+        "fidelity_active": {"atol": 0, "justification": "the model computing each step (1 "
+                            "reduced throughout; reruns, theta0 + 1e-15 rad, Mz x (1 + 2^-52) and "
+                            "the OpenBLAS kernels change nothing): a hand-over at another step "
+                            "is another run"},
     },
 }
 # OpenBLAS kernels the --sensitivity probe runs on (any x86_64 CPU can execute them)
