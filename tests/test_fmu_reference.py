@@ -8,7 +8,8 @@ Every column must agree within the atol in <fidelity>_settings.json: the larger 
 round-off sensitivity and 50× the spread over OpenBLAS kernels, both measured by
 `make_references.py --sensitivity` (θ0 + 1e-15 rad, Mz × (1 + 2^-52), OPENBLAS_CORETYPE;
 reruns are bit-identical), e.g. θ 3e-12 rad for full (sensitivity 2.1e-14), 2e-13 reduced,
-1e-13 rigid. The kernel spread is what another CPU changes: the reduced energy written on the
+1e-13 rigid, 3e-13 auto (the default: this input stays in the reduced model's range, so auto
+gives the reduced numbers bit for bit; its fidelity_active column, exact, pins that). The kernel spread is what another CPU changes: the reduced energy written on the
 reference machine is 7.6e-13 J off on an AMD EPYC, within its 9e-12 J. A 1e-3 change of ρ or
 g moves θ by 7e-4 and 2e-3 rad; a 1e-3 change of E moves the full model's θ by 1.0e-9 rad (330×
 its tolerance) and its energy by 4.5e-8 J (2.2×), the reduced model's θ by 4.6e-8 rad; the
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmu_helpers import FIDELITIES, run_driver
+from fmu_helpers import FIDELITIES
 
 RESOURCES = Path(__file__).resolve().parent / "resources"
 
@@ -37,18 +38,24 @@ def read_table(path):
     return {n: data[:, i] for i, n in enumerate(names)}
 
 
+def _settings(fidelity):
+    return json.loads((RESOURCES / f"{fidelity}_settings.json").read_text())
+
+
+@pytest.mark.fmu_check("reference.simulate", timeout=300,
+                       input_csv=lambda f: str(RESOURCES / f"{f}_in.csv"),
+                       start_values=lambda f: _settings(f)["start_values"],
+                       stop_time=lambda f: _settings(f)["stop_time"],
+                       H=lambda f: _settings(f)["H"], outputs=lambda f: _settings(f)["outputs"])
 @pytest.mark.parametrize("fidelity", FIDELITIES)
-def test_fmu_reproduces_the_reference_trajectory(fmu_path, fidelity):
-    settings = json.loads((RESOURCES / f"{fidelity}_settings.json").read_text())
+def test_fmu_reproduces_the_reference_trajectory(fmu_check, fidelity):
+    settings = _settings(fidelity)
     ref = read_table(RESOURCES / f"{fidelity}_ref.csv")
     assert settings["start_values"]["fidelity"] == fidelity
     n = round(settings["stop_time"] / settings["H"]) + 1
     assert len(ref["time"]) == n  # one row per communication step
     assert set(settings["tolerance"]) == {"time", *settings["outputs"]} == set(ref)
-    out = run_driver(fmu_path, "reference.simulate", timeout=300,
-                     input_csv=str(RESOURCES / f"{fidelity}_in.csv"),
-                     start_values=settings["start_values"], stop_time=settings["stop_time"],
-                     H=settings["H"], outputs=settings["outputs"])
+    out = fmu_check
     assert len(out["time"]) == n, "fmpy inserted or dropped communication points"
     failures = []
     for name, tol in settings["tolerance"].items():
