@@ -137,8 +137,27 @@ def _one_process(fmu: str, calls: list[DriverCall], env: dict | None) -> list:
                     f"FMU driver {call.driver} failed:\n{_tail(text)}\n{out['error']}"))
                 text = []
             proc.stdout.close()
-            proc.wait()
+            rc = proc.wait()
+            if rc != 0:  # the interpreter's exit failed after the calls: every call is suspect
+                err.seek(0)
+                outcomes = [DriverError(f"FMU driver process of {[c.driver for c in calls]} "
+                                        f"exited with rc {rc} after its calls:\n"
+                                        f"{err.read()[-4000:]}")] * len(outcomes)
     return outcomes
+
+
+def driver_process(fmu: str, driver: str, *, timeout: float = 120, **kwargs
+                   ) -> subprocess.CompletedProcess:
+    """Run one driver call alone in a fresh process (as `run_drivers`) and return the finished
+    process, whatever happened: for tests of the process itself (its exit status, what it
+    printed after the call). The call's line is MARK + {"id": 0, "result" | "error": ...}."""
+    with tempfile.TemporaryDirectory(prefix="fmu_run_") as tmp:
+        args = Path(tmp) / "args.json"
+        args.write_text(json.dumps({"fmu": str(fmu), "calls": [
+            {"id": 0, "driver": driver, "kwargs": kwargs}]}))
+        return subprocess.run([sys.executable, str(DRIVERS / "_runner.py"), str(args)], cwd=tmp,
+                              env=_clean_env(tmp, None), capture_output=True, text=True,
+                              timeout=timeout)
 
 
 def run_drivers(fmu: str, calls: list[DriverCall], *, env: dict | None = None) -> list:
@@ -149,8 +168,8 @@ def run_drivers(fmu: str, calls: list[DriverCall], *, env: dict | None = None) -
     The process runs drivers/_runner.py with cwd and TMPDIR in an empty temp folder (so neither
     the repository nor a stray file is importable by accident, and fmpy's extraction folder is
     removed with it) and without PYTHONPATH; its sys.path gets only the drivers' folder (as the
-    script's folder). It leaves through os._exit after printing the results (see _runner.py).
-    `env` adds environment variables.
+    script's folder). It ends with a normal interpreter exit, which must give status 0: an abort
+    at exit fails every call of that process. `env` adds environment variables.
     """
     outcomes: list = []
     while len(outcomes) < len(calls):

@@ -124,14 +124,16 @@ def test_instantiate_free_loop_does_not_leak(fmu_path):
     """30 instantiate/initialize/step/free cycles over the three fidelities; resident memory
     must level off.
 
-    Measured here: ~194 MB after the first cycle (interpreter, ngsolve), +12 to +18 MB by cycle
-    10–20 (allocator arenas; when differs between runs), then level within single jumps of up to
-    8.7 MB that come and go. The medians of the two last windows of 5 cycles are compared, which
-    single jumps do not move: measured −1.3 to +0.3 MB; a steady leak of 1 MB per cycle adds 5.
+    Measured here: 197.0 MB after the first cycle (interpreter, ngsolve), 201.5 after the
+    second, 203.6 after the 30th, with single jumps of up to 2.7 MB that come and go (+12 to
+    +18 MB by cycle 10–20 while the instances pythonfmu drops stayed until a garbage collection,
+    see fmu_pendulum/pythonfmu_fixes.py). The medians of the two last windows of 5 cycles are
+    compared, which single jumps do not move: measured +0.8 MB; a steady leak of 1 MB per cycle
+    adds 5. Cycle 5 to 30: measured +3.6 MB, bound 10.
     A process of its own: the memory of other checks would move the baseline.
     """
     res = run_driver(fmu_path, "fmu_step_api.instantiate_free_loop", cycles=30)
     rss = res["rss"]
     print("RSS [MB] per cycle:", [round(r, 1) for r in rss])
-    assert rss[-1] - rss[4] < 25.0
+    assert rss[-1] - rss[4] < 10.0
     assert statistics.median(rss[-5:]) - statistics.median(rss[-10:-5]) < 3.0

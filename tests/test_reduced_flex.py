@@ -106,12 +106,11 @@ def test_basis_bit_identical_across_builds_and_processes():
     b = ReducedPendulum(VERY_SOFT, mesh=a.mesh)
     assert np.array_equal(a.modes.Phi, b.modes.Phi)
     code = textwrap.dedent("""
-        import hashlib, os
+        import hashlib
         from fmu_pendulum import PendulumParams
         from fmu_pendulum.reduced.model import ReducedPendulum
         m = ReducedPendulum(PendulumParams(E=1e7, maxh=0.06))
         print(hashlib.sha256(m.modes.Phi.tobytes() + m._Ky.tobytes() + m._Kc.tobytes()).hexdigest())
-        os._exit(0)
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == _phi_hash(a)

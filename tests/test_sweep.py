@@ -214,8 +214,7 @@ def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):
     """fmi2Reset reuse: A on a fresh instance, B, then A again on the reset instance, and A on a
     new instance again; the three A rows agree in every metric and in the θ digest."""
     script = textwrap.dedent(f"""
-        import json, os, sys
-        from types import SimpleNamespace
+        import json
         from controllers.sweep.cli import spec_from_args, build_parser
         from controllers.sweep.run import run_config
         fmu = {built_fmu()!r}
@@ -226,12 +225,11 @@ def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):
         out = [run_config(a, fmu, fresh=True), run_config(b, fmu), run_config(a, fmu),
                run_config(a, fmu, fresh=True)]
         print("@@" + json.dumps(out))
-        sys.stdout.flush(); os._exit(0)
     """)
     proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env(),
                           capture_output=True, text=True, timeout=120)
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@")]
-    assert line, proc.stderr
+    assert line and proc.returncode == 0, proc.stderr  # a normal exit after freeing the FMU
     import json
     fresh, other, reused, fresh2 = json.loads(line[0][2:])
     assert [r["instantiations"] for r in (fresh, other, reused, fresh2)] == [1, 1, 1, 2]

@@ -42,9 +42,6 @@ def main(args_path: str) -> int:
 
 
 if __name__ == "__main__":
-    code = main(sys.argv[1])
-    # skip interpreter teardown: pythonfmu 0.7.0 can abort there after all FMU work is done
-    # (docs: known problems); what is tested has been printed by then
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    # a normal interpreter exit: an abort there (e.g. heap corruption by the FMU's export
+    # library) fails the process's calls through its exit status (fmu_helpers.run_drivers)
+    sys.exit(main(sys.argv[1]))

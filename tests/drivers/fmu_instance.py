@@ -26,10 +26,9 @@ def extracted(fmu: str) -> str:
     """The one folder this process extracts the .fmu to; pass it (not the .fmu) to fmpy calls
     that would extract their own copy, e.g. `fmpy.simulate_fmu(extracted(fmu), ...)`.
 
-    Loading the export library of two different extracted copies in one process crashes the
-    interpreter at exit intermittently ("corrupted double-linked list", SIGABRT; measured 5 of 8
-    runs of two load/step/free cycles from two folders, 0 of 8 from one folder), so every
-    instance in a driver process shares this copy.
+    Every instance in a driver process shares this copy: extracting is paid once, and the
+    packaged modules are imported from one folder only (a second copy's instances would run the
+    first copy's modules anyway; Python imports a module once per process).
     """
     return str(_unpacked(fmu)[1])
 
@@ -37,7 +36,7 @@ def extracted(fmu: str) -> str:
 class Instance:
     """One FMU instance in this process; `log` collects (status, message) from the FMI logger."""
 
-    def __init__(self, fmu: str, name: str = "pendulum"):
+    def __init__(self, fmu: str, name: str = "pendulum", unzipdir: str | None = None):
         from ctypes import byref
         from fmpy import calloc, free
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
@@ -45,7 +44,8 @@ class Instance:
                                fmi2CallbackLoggerTYPE)
         from fmpy.logging import addLoggerProxy
 
-        self.md, unzipdir = _unpacked(fmu)
+        self.md, shared = _unpacked(fmu)
+        unzipdir = unzipdir or shared  # another extracted copy only if the caller made one
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.output_names = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.log: list[tuple[int, str]] = []
