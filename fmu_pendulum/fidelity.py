@@ -29,6 +29,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Callable
 
+from .accuracy import Accuracy
 from .params import PendulumParams
 
 # Chosen from benchmarks/work_precision.py and flex_cost.py (the guide's benchmarks page): the
@@ -38,7 +39,6 @@ from .params import PendulumParams
 DEFAULT_FIDELITY = "auto"
 DEFAULT_DT_MAX = 0.04        # [s] largest internal step
 DEFAULT_SCHEME = "auto"      # the full model's composition rule (`full.schemes.SCHEMES`)
-DEFAULT_THETA_TOL = 1e-4     # [rad] fidelity auto's accuracy of θ
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,8 @@ def load_all() -> None:
 
 
 def make_model(fidelity: str, params: PendulumParams, theta0: float = 0.0,
-               omega0: float = 0.0, options=None, **settings):
+               omega0: float = 0.0, options=None, accuracy: Accuracy | None = None,
+               **settings):
     """Build the model of the given fidelity.
 
     Parameters
@@ -102,8 +103,11 @@ def make_model(fidelity: str, params: PendulumParams, theta0: float = 0.0,
         Initial rigid angle [rad] and rate [rad/s].
     options : full.options.SolverOptions or None
         The full model's settings (also used by auto's full model).
+    accuracy : fmu_pendulum.accuracy.Accuracy, optional
+        theta_tol [rad] and horizon [s] of the run (default: `accuracy.DEFAULT_THETA_TOL` over
+        `accuracy.DEFAULT_HORIZON`); ``theta_tol=`` alone sets its first part.
     **settings
-        The fidelity's own settings (auto: ``theta_tol`` [rad], ``Mz_max`` [N m]).
+        The fidelity's own settings (auto: ``Mz_max`` [N m]).
 
     Raises
     ------
@@ -114,30 +118,34 @@ def make_model(fidelity: str, params: PendulumParams, theta0: float = 0.0,
         entry = FIDELITIES[fidelity]
     except KeyError:
         raise ValueError(f"unknown fidelity {fidelity!r}, choose from {sorted(FIDELITIES)}") from None
-    return entry.build(params, theta0, omega0, options, **settings)
+    accuracy = accuracy or Accuracy()
+    if "theta_tol" in settings:
+        accuracy = Accuracy(settings.pop("theta_tol"), accuracy.horizon)
+    return entry.build(params, theta0, omega0, options, accuracy=accuracy, **settings)
 
 
 @register("rigid", 0, "fmu_pendulum.rigid", "rigid ODE with the mass properties of the mesh")
-def _rigid(params, theta0, omega0, options, **_):
+def _rigid(params, theta0, omega0, options, accuracy, elastic_rotation=None, mesh=None, **_):
     from .rigid import RigidFidelity
-    return RigidFidelity(params, theta0, omega0)
+    return RigidFidelity(params, theta0, omega0, accuracy=accuracy,
+                         elastic_rotation=elastic_rotation, mesh=mesh)
 
 
 @register("reduced", 1, "fmu_pendulum.reduced.model", "floating frame + elastic modes")
-def _reduced(params, theta0, omega0, options, **_):
+def _reduced(params, theta0, omega0, options, accuracy, mesh=None, **_):
     from .reduced.model import ReducedPendulum
-    return ReducedPendulum(params, theta0, omega0)
+    return ReducedPendulum(params, theta0, omega0, mesh=mesh, accuracy=accuracy)
 
 
 @register("full", 2, "fmu_pendulum.full.model", "nonlinear FEM")
-def _full(params, theta0, omega0, options, **_):
+def _full(params, theta0, omega0, options, accuracy, mesh=None, **_):
     from .full.model import FullPendulum
-    return FullPendulum(params, theta0, omega0, options)
+    return FullPendulum(params, theta0, omega0, options, mesh=mesh, accuracy=accuracy)
 
 
 @register("auto", -1, "fmu_pendulum.auto.model",
           "the cheapest of the others accurate to theta_tol, handed over during the run")
-def _auto(params, theta0, omega0, options, theta_tol=DEFAULT_THETA_TOL, Mz_max=0.0, **_):
+def _auto(params, theta0, omega0, options, accuracy, Mz_max=0.0, **_):
     from .auto.model import AutoPendulum
-    return AutoPendulum(params, theta0, omega0, options, theta_tol=theta_tol, Mz_max=Mz_max,
+    return AutoPendulum(params, theta0, omega0, options, accuracy=accuracy, Mz_max=Mz_max,
                         factory=make_model)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pythonfmu import Boolean, Integer, Real, String
 
 from . import fidelity
+from .accuracy import DEFAULT_THETA_TOL
 from .full.schemes import SCHEMES
 from .params import PendulumParams
 
@@ -15,8 +16,9 @@ PARAMETERS = {
                  "model fidelity: " + " | ".join(f"{f.name} ({f.summary})"
                                                  for f in reversed(fidelity.FIDELITIES.values()))
                  + "; all on the same mesh"),
-    "theta_tol": (Real, fidelity.DEFAULT_THETA_TOL, "rad",
-                  "fidelity auto: accuracy of theta the chosen model must keep"),
+    "theta_tol": (Real, DEFAULT_THETA_TOL, "rad",
+                  "the largest |theta - converged theta| the run accepts; if not set, the "
+                  "experiment's relative tolerance x 1 rad (fmi2SetupExperiment) when defined"),
     "Mz_max": (Real, 0.0, "N.m", "fidelity auto: bound of |Mz| over the run (0: unknown)"),
     "scheme": (String, fidelity.DEFAULT_SCHEME, None,
                "time integrator of the full model: " + " | ".join(SCHEMES) + " (auto: chosen "
@@ -63,6 +65,9 @@ LAZY = {
     "energy_dissipated": ("J", "energy the structural damping dissipated since the start "
                           "(energy + energy_dissipated - the drive's work is conserved)",
                           lambda m: m.energy()["dissipated"]),
+    "error_estimate": ("rad", "the model's estimate of |theta - converged theta| so far (a step "
+                       "that would take it beyond theta_tol_used is discarded)",
+                       lambda m: m.error_estimate),
 }
 # mass properties of the FMU's mesh (calculated parameters, fixed once the parameters are):
 # what a model-based controller needs for the rigid model m, I, ℓ of exactly this body
@@ -79,6 +84,11 @@ MODAL_PROPERTIES = {
                        "torque (rigid fidelity: 0)"),
     "damping_beta": ("s", "factor beta of the stiffness-proportional damping: mode i has the "
                      "damping ratio beta * 2 pi f_i / 2 (rigid fidelity: 0)"),
+}
+# what the run asks of θ (a calculated parameter, fixed once the parameters and the experiment are)
+ACCURACY_PROPERTIES = {
+    "theta_tol_used": ("rad", "theta_tol the run keeps: the parameter theta_tol if set, else the "
+                       "experiment's relative tolerance x 1 rad if defined, else its default"),
 }
 # unit name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
 UNITS = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},

@@ -20,8 +20,9 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from fmu_pendulum import fidelity, state_codec
 from fmu_pendulum.errors import StepFailure
-from fmu_pendulum.fmi_variables import (GEOMETRY_MATERIAL, LAZY, MASS_PROPERTIES,
-                                        MODAL_PROPERTIES, PARAMETERS, UNITS)
+from fmu_pendulum.accuracy import from_experiment
+from fmu_pendulum.fmi_variables import (ACCURACY_PROPERTIES, GEOMETRY_MATERIAL, LAZY,
+                                        MASS_PROPERTIES, MODAL_PROPERTIES, PARAMETERS, UNITS)
 from fmu_pendulum.full.options import SolverOptions
 from fmu_pendulum.full.schemes import SCHEMES
 from fmu_pendulum.params import PendulumParams
@@ -56,6 +57,8 @@ class FEMPendulum(Fmi2Slave):
         pythonfmu_fixes.release_at_exit(kwargs.get("resources"))
         super().__init__(**kwargs)
         self.par = {name: spec[1] for name, spec in PARAMETERS.items()}
+        # fmi2SetupExperiment's times and tolerance, and the parameters the user set
+        self.setup = {"start": 0.0, "stop": None, "tolerance": None, "explicit": []}
         self.Mz = 0.0
         self.time = 0.0
         self.model = None        # built in exit_initialization_mode
@@ -100,7 +103,8 @@ class FEMPendulum(Fmi2Slave):
                                         getter=lambda n=name: self._lazy(n)))
 
     def _register_parameters(self):
-        """The calculated parameters (mass and modal properties), then the parameters."""
+        """The calculated parameters (mass and modal properties), the parameters, then the
+        accuracy the run keeps."""
         for name, (unit, desc) in {**MASS_PROPERTIES, **MODAL_PROPERTIES}.items():
             self._units[name] = unit
             self.register_variable(Real(name, causality=Fmi2Causality.calculatedParameter,
@@ -114,6 +118,19 @@ class FEMPendulum(Fmi2Slave):
                                         variability=Fmi2Variability.fixed, description=desc,
                                         getter=lambda n=name: self.par[n],
                                         setter=lambda v, n=name: self._set_parameter(n, v)))
+        for name, (unit, desc) in ACCURACY_PROPERTIES.items():
+            self._units[name] = unit
+            self.register_variable(Real(name, causality=Fmi2Causality.calculatedParameter,
+                                        variability=Fmi2Variability.fixed,
+                                        initial=Fmi2Initial.calculated, description=desc,
+                                        getter=self._theta_tol_used))
+
+    def _theta_tol_used(self) -> float:
+        try:
+            return self._accuracy().theta_tol
+        except Exception as e:  # a read must never take the FMU down
+            self._log(f"could not compute theta_tol_used: {e}", Fmi2Status.warning)
+            return math.nan
 
     # ------------------------------------------------------------------ logging
     def _log(self, msg: str, status: Fmi2Status):
@@ -129,6 +146,15 @@ class FEMPendulum(Fmi2Slave):
                       f"set to {value!r} ignored", Fmi2Status.error)
             return
         self.par[name] = value
+        if name not in self.setup["explicit"]:
+            self.setup["explicit"] = sorted(self.setup["explicit"] + [name])
+
+    def _accuracy(self, par: dict | None = None, setup: dict | None = None):
+        """The run's `accuracy.Accuracy` from the parameters and the experiment
+        (`accuracy.from_experiment`; an explicit theta_tol wins)."""
+        par, setup = par or self.par, setup or self.setup
+        return from_experiment(float(par["theta_tol"]), "theta_tol" in setup["explicit"],
+                               setup["tolerance"], setup["start"], setup["stop"])
 
     def _read(self, name):
         if self.model is None:
@@ -183,14 +209,18 @@ class FEMPendulum(Fmi2Slave):
 
     # ------------------------------------------------------------------ lifecycle
     def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
-        """fmi2SetupExperiment: the start time [s]."""
+        """fmi2SetupExperiment: the start time [s], the stop time (the horizon of theta_tol) and
+        the relative tolerance (theta_tol unless the parameter is set; `accuracy`)."""
         self.time = float(start_time)
+        self.setup = dict(self.setup, start=float(start_time),
+                          stop=None if stop_time is None else float(stop_time),
+                          tolerance=None if tolerance is None else float(tolerance))
 
     def exit_initialization_mode(self):
         """Build the model from the final parameters; a bad value is logged as Error and every later
         step refused."""
         try:
-            self.model = self._build(self.par)
+            self.model = self._build(self.par, self.setup)
             self._dt_max = float(self.par["dt_max"])
             self.init_error = None
             self._log_events()
@@ -202,8 +232,9 @@ class FEMPendulum(Fmi2Slave):
         self._changed()
 
     @staticmethod
-    def _build(par: dict):
-        """Model for the parameter dict; ValueError with a clear message for a bad value."""
+    def _build(par: dict, setup: dict):
+        """Model for the parameter dict and the experiment's setup; ValueError with a clear
+        message for a bad value."""
         dt_max = float(par["dt_max"])
         if not (math.isfinite(dt_max) and dt_max > 0):
             raise ValueError(f"parameter dt_max must be finite and > 0, got {dt_max!r}")
@@ -217,9 +248,11 @@ class FEMPendulum(Fmi2Slave):
             if not math.isfinite(float(par[name])):
                 raise ValueError(f"parameter {name} must be finite, got {par[name]!r}")
         params = PendulumParams(**{k: par[k] for k in GEOMETRY_MATERIAL}).validate()
+        accuracy = from_experiment(float(par["theta_tol"]), "theta_tol" in setup["explicit"],
+                                   setup["tolerance"], setup["start"], setup["stop"])
         return fidelity.make_model(par["fidelity"], params, float(par["theta0"]),
                                    float(par["omega0"]), SolverOptions(scheme=par["scheme"]),
-                                   theta_tol=float(par["theta_tol"]), Mz_max=float(par["Mz_max"]))
+                                   accuracy=accuracy, Mz_max=float(par["Mz_max"]))
 
     def do_step(self, current_time, step_size):
         """One communication step: the model advances by step_size [s] with Mz held; False (Discard,
@@ -265,8 +298,8 @@ class FEMPendulum(Fmi2Slave):
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
-        return {"format": state_codec.FORMAT, "par": dict(self.par), "time": self.time,
-                "Mz": self.Mz, "init_error": self.init_error,
+        return {"format": state_codec.FORMAT, "par": dict(self.par), "setup": dict(self.setup),
+                "time": self.time, "Mz": self.Mz, "init_error": self.init_error,
                 "model": None if self.model is None else self.model.get_state()}
 
     def _set_fmu_state(self, state):
@@ -277,14 +310,14 @@ class FEMPendulum(Fmi2Slave):
             model = self.model
             if state["model"] is None:
                 model = None
-            elif model is None or state["par"] != self.par:
-                model = self._build(state["par"])  # parameters are part of the state
+            elif model is None or state["par"] != self.par or state["setup"] != self.setup:
+                model = self._build(state["par"], state["setup"])  # part of the state
             if model is not None:
                 model.set_state(state["model"])
         except Exception as e:
             self._log(f"setFMUstate failed, state unchanged: {e}", Fmi2Status.error)
             return
-        self.model, self.par = model, dict(state["par"])
+        self.model, self.par, self.setup = model, dict(state["par"]), dict(state["setup"])
         self._dt_max = float(self.par["dt_max"])
         self.time, self.Mz, self.init_error = state["time"], state["Mz"], state["init_error"]
         self._changed()

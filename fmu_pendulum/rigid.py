@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .accuracy import Accuracy
 from .errors import StepFailure
 from .params import PendulumParams
 from .stepping import SteppedModel, check_initial, check_inputs
@@ -161,6 +162,8 @@ class RigidState:
     omega: float      # [rad/s]
     Mz_last: float    # torque of the last step [N m]
     work: float       # work of the drive torque since t = 0 [J]
+    peak_torque: float = 0.0  # the largest |Mz| so far [N m] (error estimate)
+    excursion: float = 0.0    # the largest |θ − θ0| so far [rad] (error estimate)
 
     def copy(self) -> "RigidState":
         """A copy."""
@@ -172,13 +175,38 @@ class RigidFidelity(SteppedModel):
 
     m, I, ℓ are integrated over the same mesh the full model would use, so "rigid" and "full"
     differ only by the elastic correction. There is no stress: `max_von_mises()` is NaN.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        The body.
+    theta0, omega0 : float
+        Initial angle [rad] and rate [rad/s].
+    accuracy : fmu_pendulum.accuracy.Accuracy, optional
+        What the run asks of θ (a step whose error estimate leaves theta_tol is refused).
+    elastic_rotation : float, optional
+        The elastic rotation per unit drive torque the estimate charges [rad/(N m)]; default
+        the rod's as a cantilever under an end moment, L / (2 E I) (`body.beam`), an upper
+        bound (fidelity auto passes the modal tip compliance over ℓ instead).
+    mesh : ngsolve.Mesh, optional
+        The body's mesh (`body.geometry.make_mesh` by default).
     """
 
-    def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0):
-        from .body.geometry import make_mesh
+    fidelity_name = "rigid"
+
+    def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0,
+                 accuracy: Accuracy | None = None, elastic_rotation: float | None = None,
+                 mesh=None):
+        from .body.beam import bending_stiffness, rod_length
+        from .body.geometry import SpaceCheck, make_mesh
         self.p = params.validate()
         theta0, omega0 = check_initial(theta0, omega0)
-        self.rigid = RigidProperties.from_mesh(make_mesh(self.p), self.p)
+        self.accuracy = accuracy or Accuracy()
+        self.rigid = RigidProperties.from_mesh(mesh if mesh is not None else make_mesh(self.p),
+                                               self.p)
+        self.space = SpaceCheck.of(self.p, self.rigid)
+        self.elastic_rotation = (rod_length(self.p) / (2.0 * bending_stiffness(self.p))
+                                 if elastic_rotation is None else float(elastic_rotation))
         self._ode = RigidPendulum(self.rigid, theta0, omega0)
         self.reset()
 
@@ -187,6 +215,17 @@ class RigidFidelity(SteppedModel):
         self._ode.reset()
         self._Mz_last = 0.0
         self._work = 0.0
+        self._peak_torque = self._excursion = 0.0
+
+    @property
+    def error_estimate(self) -> float:
+        """|θ − converged θ| so far, estimated [rad]: the elastic rotation of the largest torque
+        so far (and of gravity's sag, `body.beam.static_deflection`, with gravity on) and the
+        mesh's mass-property error times the largest |θ − θ0|."""
+        from .body.beam import rod_length, static_deflection
+        sag = static_deflection(self.p) / rod_length(self.p) if self.p.gravity else 0.0
+        return self.elastic_rotation * self._peak_torque + sag + \
+            self.space.rate * self._excursion
 
     @property
     def t(self) -> float:
@@ -237,12 +276,14 @@ class RigidFidelity(SteppedModel):
     def get_state(self) -> RigidState:
         """A copy of the state (`RigidState`)."""
         t, th, om = self._ode.get_state()
-        return RigidState(t, th, om, self._Mz_last, self._work)
+        return RigidState(t, th, om, self._Mz_last, self._work, self._peak_torque,
+                          self._excursion)
 
     def set_state(self, s: RigidState):
         """Restore a state of `get_state`."""
         self._ode.set_state((s.t, s.theta, s.omega))
         self._Mz_last, self._work = s.Mz_last, s.work
+        self._peak_torque, self._excursion = s.peak_torque, s.excursion
 
     def _set_time(self, t: float):
         self._ode.t = t
@@ -252,3 +293,5 @@ class RigidFidelity(SteppedModel):
         self._ode.step(Mz, dt)
         self._work += Mz * (self._ode.theta - th)  # constant torque: W = Mz Δθ
         self._Mz_last = Mz
+        self._peak_torque = max(self._peak_torque, abs(Mz))
+        self._excursion = max(self._excursion, abs(self._ode.theta - self._ode.theta0))

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+from .accuracy import EstimateExceeded
 from .errors import StepFailure
 
 MAX_INTERNAL_STEPS = 1000  # per advance(); a step that needs more is refused, not ground through
@@ -96,9 +97,15 @@ def internal_steps(H: float, dt_max: float, omega: float, alpha: float,
 
 class SteppedModel:
     """`step` and `advance` for a model that provides `_step`, `get_state`, `set_state`,
-    `_set_time`, `theta`, `omega` and `rigid` (module docstring)."""
+    `_set_time`, `theta`, `omega`, `rigid`, `accuracy` and `error_estimate` (module docstring);
+    a step after which the error estimate exceeds theta_tol is refused."""
 
     dtheta_max = DTHETA_MAX
+    fidelity_name = "model"
+    # whether a step that takes the error estimate beyond theta_tol is refused: the full model's
+    # promise; the reduced and rigid models report their estimate, and fidelity auto leaves them
+    # before it would exceed (a user who chose them explicitly asked for that model)
+    enforces_theta_tol = False
 
     def step(self, Mz: float, dt: float):
         """Advance by dt [s] with the drive torque Mz [N m] held over the step; atomic.
@@ -128,7 +135,19 @@ class SteppedModel:
         try:
             for _ in range(n):
                 self._step(Mz, dt)
+            self._set_time(t_end)  # no accumulated round-off in the communication time
+            if self.enforces_theta_tol and self.accuracy is not None:
+                self._check_estimate()
         except BaseException:
             self.set_state(start)
             raise
-        self._set_time(t_end)  # no accumulated round-off in the communication time
+
+    def _check_estimate(self):
+        """EstimateExceeded when the model's error estimate has left its run's theta_tol
+        (`fmu_pendulum.accuracy`)."""
+        estimate, tol = self.error_estimate, self.accuracy.theta_tol
+        if not estimate <= tol:
+            raise EstimateExceeded(
+                f"the {self.fidelity_name} model's error estimate would reach {estimate:.3g} "
+                f"rad, beyond theta_tol = {tol:g} rad (over a horizon of "
+                f"{self.accuracy.horizon:g} s)")

@@ -13,6 +13,8 @@ may stand in two groups):
   ``<body>_torque`` from rest under a ±2 N m square wave at 1 Hz (`square_wave`), and
   ``<body>_hold`` held at π/2 in closed loop by `hold_law` (gravity feed-forward + PD); gravity
   on, communication step `H`.
+* ``perturbed``: the soft body's scenes perturbed (E, torque, r_rod, θ0), a fast spin-up and
+  a rubber-like body, for the accuracy benchmarks (`_perturbed_scenes`).
 * ``experiment``: the scenes of ``python -m controllers.experiment --scene NAME`` (``steel``, the
   default experiment, and ``soft``, the flexible link); their `Scene.loop` holds the set point,
   the controllers and their budget, and `Scene.params` are FMU parameters.
@@ -35,7 +37,7 @@ import numpy as np
 
 H = 0.01              # communication step of the flexible scenes [s]
 HOLD_BANDWIDTH = 2.0  # [Hz] of the hold's PD loop (critically damped on the rigid model)
-GROUPS = ("basic", "flexible", "experiment")
+GROUPS = ("basic", "flexible", "perturbed", "experiment")
 
 # body name -> (PendulumParams overrides, horizon [s]) of the flexible scenes
 BODIES = {
@@ -352,6 +354,33 @@ def scaled_square_wave(amplitude: float) -> Callable[[float], float]:
     return torque
 
 
+def _perturbed_scenes() -> list[Scene]:
+    """The perturbed set of the accuracy benchmarks: the soft body's scenes with E × 0.5 and × 2,
+    the torque × 2, r_rod × 0.75 and θ0 ± 0.3; a spin-up of the 4 mm rod by a steady 16 N m to
+    about 200 rad/s in 0.5 s; a rubber-like body (E 5e6, ρ 1100, ν 0.45) released from π/2."""
+    soft, sq = {"E": 1e8, "gravity": True}, square_wave
+    out = [
+        Scene("perturbed", "soft_E0.5_torque", "soft_torque with E x 0.5",
+              dict(soft, E=5e7), 0.0, 0.0, sq, 1.0, H),
+        Scene("perturbed", "soft_E2_torque", "soft_torque with E x 2",
+              dict(soft, E=2e8), 0.0, 0.0, sq, 1.0, H),
+        Scene("perturbed", "soft_torque_x2", "soft_torque with the torque x 2 (+-4 N m)",
+              soft, 0.0, 0.0, scaled_square_wave(4.0), 1.0, H),
+        Scene("perturbed", "soft_rod0.75_torque", "soft_torque with r_rod x 0.75",
+              dict(soft, r_rod=0.01125), 0.0, 0.0, sq, 1.0, H),
+        Scene("perturbed", "soft_theta+0.3", "soft released from pi/2 + 0.3",
+              soft, math.pi / 2 + 0.3, 0.0, zero, 1.0, H),
+        Scene("perturbed", "soft_theta-0.3", "soft released from pi/2 - 0.3",
+              soft, math.pi / 2 - 0.3, 0.0, zero, 1.0, H),
+        Scene("perturbed", "slender_spin_up", "the 4 mm rod spun up by 16 N m for 0.5 s",
+              {"r_rod": 0.004, "gravity": True}, 0.0, 0.0, lambda t: 16.0, 0.5, H),
+        Scene("perturbed", "rubber", "E 5e6, rho 1100, nu 0.45 released from pi/2",
+              {"E": 5e6, "rho": 1100.0, "nu": 0.45, "gravity": True}, math.pi / 2, 0.0, zero,
+              0.3, H),
+    ]
+    return out
+
+
 def _experiment_scenes() -> list[Scene]:
     soft = ("flexible link: E = 1e8 Pa (f1 = 20.7 Hz) with the damping ratio 0.05 of a polymer "
             "(--param damping_ratio=0: undamped), gravity off (a horizontal arm), 0 -> 0.2 "
@@ -372,10 +401,11 @@ def _experiment_scenes() -> list[Scene]:
 
 
 SCENES = SceneRegistry([*_basic_scenes(), *_flexible_scenes(), *_damped_scenes(),
-                        *_experiment_scenes()])
+                        *_perturbed_scenes(), *_experiment_scenes()])
 BASIC = SCENES.group("basic")
 FLEXIBLE = SCENES.group("flexible")
 EXPERIMENT = SCENES.group("experiment")
+PERTURBED = SCENES.group("perturbed")
 
 
 def run_scene(model, scene: Scene, dt: float, t_end: float | None = None):

@@ -148,6 +148,16 @@ def test_example_runs(label, code, example_dir):
 
 
 # -- the README ---------------------------------------------------------------------------------
+def test_every_fmu_variable_is_on_the_fmu_page():
+    """The FMU page documents every variable the slave registers (`fmu_pendulum.fmi_variables`)."""
+    from fmu_pendulum import fmi_variables as v
+    page = (GUIDE / "fmu.rst").read_text()
+    tables = (v.PARAMETERS, v.LAZY, v.MASS_PROPERTIES, v.MODAL_PROPERTIES, v.ACCURACY_PROPERTIES)
+    names = [n for t in tables for n in t] + ["Mz", "theta", "omega", "fidelity_active"]
+    missing = [n for n in names if f"``{n}``" not in page]
+    assert not missing, f"fmu.rst does not document {missing}"
+
+
 def test_readme_shape():
     text = README.read_text()
     lines = text.splitlines()

@@ -20,9 +20,14 @@ MODEL = {"full": "full", "reduced": "reduced", "rigid": "rigid", "auto": "reduce
 CODE = {"rigid": 0, "reduced": 1, "full": 2}
 
 
-def _run(steps, dt_max):
+def _run(steps, dt_max, **extra):
     """One run of drivers/fmu_variable_step.final_thetas: doSteps of `steps` at Mz = 0.2."""
-    return {"steps": steps, "dt_max": dt_max}
+    return {"steps": steps, "dt_max": dt_max, **extra}
+
+
+# theta_tol loose enough that the error control keeps one internal step of 0.1 s (its error,
+# 3.8e-4 rad, is what the test measures; at 1e-4 the step would be refined)
+LOOSE = 1.0
 
 
 @pytest.mark.fmu_check("fmu_variable_step.final_thetas",
@@ -40,7 +45,8 @@ def test_one_step_equals_ten_when_dt_max_splits_them_alike(fmu_check, fidelity):
 
 
 @pytest.mark.fmu_check("fmu_variable_step.final_thetas", group="full",
-                       runs=[_run([0.1], 0.1), _run([0.05] * 2, 0.1), _run([0.01] * 10, 0.1)])
+                       runs=[_run([0.1], 0.1, theta_tol=LOOSE), _run([0.05] * 2, 0.1, theta_tol=LOOSE),
+                             _run([0.01] * 10, 0.1, theta_tol=LOOSE)])
 def test_one_step_agrees_with_ten_within_the_integrator_error(fmu_check):
     """dt_max = 0.1: one doStep of 0.1 is one internal step, ten doSteps of 0.01 are ten; they
     must differ by the time error of the 0.1 step, estimated by Richardson extrapolation from

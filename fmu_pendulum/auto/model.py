@@ -33,9 +33,11 @@ from dataclasses import dataclass
 
 from typing import Callable
 
+from ..accuracy import Accuracy
 from ..errors import StepFailure
+from ..full.accuracy import choose_mesh
 from ..params import PendulumParams
-from ..reduced.validity import TooSoftForReduced
+from ..reduced.validity import TooSoftForReduced, error_rate
 from ..stepping import check_initial, check_inputs, check_positive
 from .handover import reduced_fields, reduced_state
 
@@ -57,6 +59,7 @@ class AutoState:
     active: str           # "rigid" | "reduced" | "full"
     sub: object           # the active model's state
     calm_since: float     # time since when the full model's motion allows handing back [s]
+    offset: float = 0.0   # the error estimate of the models active before this one [rad]
 
 
 class AutoPendulum:
@@ -70,8 +73,10 @@ class AutoPendulum:
         Initial rigid angle [rad] and rate [rad/s].
     options : SolverOptions or None
         The full model's settings.
-    theta_tol : float
-        The accuracy of θ the chosen model must keep [rad].
+    accuracy : fmu_pendulum.accuracy.Accuracy, optional
+        theta_tol [rad] and horizon [s]: the error estimates of the models the run goes through
+        add up (`error_estimate`), each model keeps what is left, and the reduced model is left
+        before its estimate would use more than HANDOVER of theta_tol over the horizon.
     Mz_max : float
         A bound of |Mz| over the run [N m] (0: unknown).
     factory : callable
@@ -80,12 +85,16 @@ class AutoPendulum:
     """
 
     def __init__(self, params: PendulumParams, theta0: float = 0.0, omega0: float = 0.0,
-                 options=None, theta_tol: float = 1e-4, Mz_max: float = 0.0, *,
+                 options=None, accuracy: Accuracy | None = None, Mz_max: float = 0.0, *,
                  factory: Callable):
         self._factory = factory
         self.p = params.validate()
         self.theta0, self.omega0 = check_initial(theta0, omega0)
-        self.theta_tol = check_positive("theta_tol", theta_tol)
+        self.accuracy = accuracy or Accuracy()
+        self.theta_tol = self.accuracy.theta_tol
+        self._offset = 0.0
+        # the members share the mesh whose space error theta_tol allows (a hand-over maps fields)
+        self.p, self.mesh, _, _ = choose_mesh(self.p, self.accuracy)
         self.Mz_max = float(Mz_max)
         if not (math.isfinite(self.Mz_max) and self.Mz_max >= 0):
             raise ValueError(f"Mz_max must be finite and >= 0 (0: no bound), got {Mz_max!r}")
@@ -113,9 +122,24 @@ class AutoPendulum:
     # ------------------------------------------------------------------ models
     def _model(self, name: str):
         if name not in self.models:
+            extra = {}
+            if name == "rigid":  # the elastic rotation the rigid model charges: the first mode's
+                extra["elastic_rotation"] = abs(self.models["reduced"].modal.tip_compliance) \
+                    / self.p.l_center
             self.models[name] = self._factory(name, self.p, self.theta0, self.omega0,
-                                              self.options)
+                                              self.options, accuracy=self.accuracy,
+                                              mesh=self.mesh, **extra)
         return self.models[name]
+
+    def _budget(self):
+        """The active model keeps what the models before it left of theta_tol."""
+        self.model.accuracy = Accuracy(max(self.theta_tol - self._offset, 1e-300),
+                                       self.accuracy.horizon)
+
+    @property
+    def error_estimate(self) -> float:
+        """|θ − converged θ| so far, estimated [rad]: the models' estimates added up."""
+        return self._offset + self.model.error_estimate
 
     def _rigid_suffices(self) -> bool:
         if self.p.gravity or self.Mz_max <= 0:
@@ -137,11 +161,12 @@ class AutoPendulum:
     def reset(self):
         """Back to the initial model at (θ0, ω0), t = 0."""
         self._model(self.initial).reset()
-        self._active, self._calm_since = self.initial, math.inf
+        self._active, self._calm_since, self._offset = self.initial, math.inf, 0.0
+        self._budget()
 
     def get_state(self) -> AutoState:
         """A copy of the state (`AutoState`): restoring it replays bit for bit, across hand-overs."""
-        return AutoState(self._active, self.model.get_state(), self._calm_since)
+        return AutoState(self._active, self.model.get_state(), self._calm_since, self._offset)
 
     def set_state(self, state: AutoState):
         """Restore a state of `get_state` (ValueError for an unknown active model)."""
@@ -149,6 +174,8 @@ class AutoPendulum:
             raise ValueError(f"unknown active model {state.active!r}")
         self._model(state.active).set_state(state.sub)
         self._active, self._calm_since = state.active, float(state.calm_since)
+        self._offset = float(state.offset)
+        self._budget()
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -194,10 +221,15 @@ class AutoPendulum:
             red = self.models["reduced"]
             rate = self._peak_rate(Mz, H)
             used = 1.0 - red.validity_margin(rate, Mz)
+            expected = self._reduced_expected(red, rate, Mz)
             if used > HANDOVER:
                 self._to_full(f"the step (peak spin rate {rate:.4g} rad/s, Mz {Mz:.4g} N m) "
                               f"would use {used:.2g} of the reduced model's validated range "
                               f"(limit {HANDOVER:g}; spin limit {red.spin_limit:.4g} rad/s)")
+            elif expected > HANDOVER * self.theta_tol:
+                self._to_full(f"the reduced model's error estimate would reach {expected:.3g} "
+                              f"rad over the horizon at this step's deflection (limit "
+                              f"{HANDOVER:g} of theta_tol = {self.theta_tol:g} rad)")
             else:
                 try:
                     red.advance(Mz, H, dt_max)
@@ -208,6 +240,13 @@ class AutoPendulum:
             self._maybe_hand_back(Mz, H)
         elif self._active == "rigid":
             self.models["rigid"].advance(Mz, H, dt_max)
+
+    def _reduced_expected(self, red, rate: float, Mz: float) -> float:
+        """The run's error estimate at the horizon if the reduced model kept this step's
+        deflection ratio from now on [rad]."""
+        left = max(self.accuracy.horizon - red.t, 0.0)
+        return self._offset + red.error_estimate + left * error_rate(
+            red.deflection_ratio(rate, Mz))
 
     def _peak_rate(self, Mz: float, H: float) -> float:
         m = self.model
@@ -221,7 +260,9 @@ class AutoPendulum:
         fs = full.state_from_fields(rs.t, rs.theta, u, v, rs.Mz_last, rs.work, rs.dissipated)
         full.set_state(fs)
         self.events.append((rs.t, "reduced", "full", reason))
+        self._offset += red.error_estimate
         self._active, self._calm_since = "full", math.inf
+        self._budget()
 
     def _maybe_hand_back(self, Mz: float, H: float):
         red = self.models.get("reduced")
@@ -249,4 +290,6 @@ class AutoPendulum:
                             f"the steps used less than {HAND_BACK:g} of the reduced model's "
                             f"validated range for {CALM_TIME:g} s and the modal basis carries "
                             f"the elastic motion (energy error {mismatch / max(elastic, 1e-12):.2g})"))
+        self._offset += full.error_estimate
         self._active, self._calm_since = "reduced", math.inf
+        self._budget()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 import math
 import threading
+from dataclasses import dataclass
 
 from netgen.occ import Axis, Circle, Glue, MoveTo, OCCGeometry, ResetGlobalShapeProperties, Y
 from ngsolve import Mesh
@@ -78,3 +79,55 @@ def make_mesh(p: PendulumParams, sizes: MeshSizes | None = None) -> Mesh:
     mesh = Mesh(geo.GenerateMesh(maxh=p.maxh))
     mesh.Curve(int(p.order))
     return mesh
+
+
+def exact_mass_properties(p: PendulumParams, points: int = 64) -> tuple[float, float, float]:
+    """(mass [kg], inertia about the pivot [kg m²], pivot to centre of mass [m]) of the exact
+    geometry that `make_mesh` meshes: the rod outside the head's disk and the head annulus.
+
+    The annulus in closed form; the rod, x from −r_rod to r_rod up to the circle, by Gauss–
+    Legendre quadrature in x (its integrand is smooth, r_rod < r_hole < r_head), exact to
+    round-off with 64 points. The mesh's own (`rigid.RigidProperties.from_mesh`) differ from
+    these by its discretization error (`SpaceCheck`).
+    """
+    import numpy as np
+    xg, wg = np.polynomial.legendre.leggauss(points)
+    x, w = p.r_rod * xg, p.r_rod * wg
+    y_end = p.l_center - np.sqrt(p.r_head ** 2 - x * x)         # rod from the pivot to the circle
+    area = float(w @ y_end)
+    first = float(w @ (0.5 * y_end ** 2))                        # ∫ y dA
+    second = float(w @ (x * x * y_end + y_end ** 3 / 3.0))      # ∫ (x² + y²) dA
+    ring = math.pi * (p.r_head ** 2 - p.r_hole ** 2)
+    area += ring
+    first += ring * p.l_center
+    second += 0.5 * math.pi * (p.r_head ** 4 - p.r_hole ** 4) + ring * p.l_center ** 2
+    rho = p.rho_area
+    return rho * area, rho * second, first / area
+
+
+@dataclass(frozen=True)
+class SpaceCheck:
+    """The relative errors of the mesh's mass properties against the exact geometry's.
+
+    Attributes
+    ----------
+    inertia : float
+        |δI| / I [-].
+    moment : float
+        |δ(m ℓ)| / (m ℓ) [-].
+    """
+    inertia: float
+    moment: float
+
+    @classmethod
+    def of(cls, p, rigid) -> "SpaceCheck":
+        """The mesh's properties `rigid` (a `rigid.RigidProperties`) against
+        `exact_mass_properties(p)`."""
+        m, inertia, l_com = exact_mass_properties(p)
+        return cls(abs(rigid.inertia - inertia) / inertia,
+                   abs(rigid.mass * rigid.l_com - m * l_com) / (m * l_com))
+
+    @property
+    def rate(self) -> float:
+        """The θ error per radian turned [-]."""
+        return self.inertia + self.moment

@@ -30,14 +30,16 @@ import numpy as np
 
 from ..body.beam import cantilever_frequency, static_deflection
 from ..body.corotation import perp, rotate_by, unwrap
-from ..body.geometry import make_mesh
+from ..body.geometry import SpaceCheck, make_mesh
 from ..body.material import NeoHookean
 from ..body.modes import ModalBasis, compute_basis
 from ..body.operators import assemble
 from ..body.outputs import ElasticOutputs
+from ..accuracy import Accuracy
 from ..params import G_EARTH, PendulumParams
 from ..rigid import RigidProperties
-from ..stepping import SteppedModel, check_initial
+from ..stepping import MAX_INTERNAL_STEPS, SteppedModel, StepRefused, check_initial
+from .accuracy import Shadow, choose_mesh, estimate, within_budget
 from .forms import FullForms
 from .newton import (TOL_ENERGY, TOL_FLOOR, TOL_REL, NewtonFailure, NewtonIteration,
                      WorkBudget, WorkBudgetExceeded)
@@ -63,6 +65,7 @@ class FEMState:
     excited: bool = False  # the last advance() ran under the excited-body rule (vibration.py)
     dt_last: float = 0.0   # the last stage's step [s]: dt_last·du_bar is its co-rotated increment
     dissipated: float = 0.0  # energy the structural damping dissipated since the start [J]
+    shadow: Shadow | None = None  # the rigid-proxy shadow pair of the time error (`accuracy`)
 
     def copy(self) -> "FEMState":
         """A deep copy (arrays copied)."""
@@ -70,7 +73,7 @@ class FEMState:
             return None if a is None else a.copy()
         return FEMState(self.t, self.u.copy(), self.v.copy(), self.theta, self.Mz_last,
                         self.work, self.geo_rot, c(self.u_tan), c(self.du_bar), self.excited,
-                        self.dt_last, self.dissipated)
+                        self.dt_last, self.dissipated, self.shadow)
 
 
 class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
@@ -86,6 +89,12 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         Time scheme and Newton settings.
     mesh : ngsolve.Mesh, optional
         A mesh of the body (`body.geometry.make_mesh` by default).
+    accuracy : fmu_pendulum.accuracy.Accuracy, optional
+        theta_tol [rad] and horizon [s] of the run: the mesh and the internal steps keep the
+        error estimate within it (`accuracy.choose_mesh`, `accuracy.within_budget`), and a step
+        whose estimate leaves it is refused. None (the default): the mesh and the steps as
+        configured, the estimate reported but not enforced (the FMU and `make_model` always pass
+        one).
 
     Notes
     -----
@@ -94,9 +103,14 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
     stresses are wanted (`body.outputs.ElasticOutputs`).
     """
 
+    fidelity_name = "full"
+    enforces_theta_tol = True
+
     def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
-                 omega0: float = 0.0, options: SolverOptions | None = None, mesh=None):
+                 omega0: float = 0.0, options: SolverOptions | None = None, mesh=None,
+                 accuracy: Accuracy | None = None):
         self.p = (params or PendulumParams()).validate()
+        self.accuracy = accuracy
         self.theta0, self.omega0 = check_initial(theta0, omega0)
         self.opt = options or SolverOptions()
         if self.opt.scheme not in SCHEMES:
@@ -104,9 +118,13 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         self.dtheta_max = self.opt.dtheta_max
         self.tol_u = self.opt.tol_u if self.opt.tol_u is not None else \
             max(TOL_FLOOR, TOL_REL * static_deflection(self.p))
-        self.mesh = mesh if mesh is not None else make_mesh(self.p)
+        if mesh is None and accuracy is not None:  # the mesh theta_tol allows
+            self.p, self.mesh, self.rigid, self.space = choose_mesh(self.p, accuracy)
+        else:
+            self.mesh = mesh if mesh is not None else make_mesh(self.p)
+            self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
+            self.space = SpaceCheck.of(self.p, self.rigid)
         self.material = NeoHookean(self.p)
-        self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
         self.mgl = self.rigid.mass * G_EARTH * self.rigid.l_com  # energy scale [J]
         self.tol_energy = TOL_ENERGY * self.mgl
         self.ops = assemble(self.mesh, self.p)
@@ -114,7 +132,8 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0
         self.stats = {"steps": 0, "stages": 0, "newton_iterations": 0, "rejections": 0,
                       "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0,
-                      "excited_steps": 0, "newton_restarts": 0, "line_search_cuts": 0}
+                      "excited_steps": 0, "newton_restarts": 0, "line_search_cuts": 0,
+                      "accuracy_refinements": 0}
         self._omega_estimate = cantilever_frequency(self.p)  # ≤ the first elastic one [rad/s]
         self._excited = False
         self._omega_of, self._omega = None, 0.0  # `omega` of the state object _omega_of
@@ -138,7 +157,8 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         v = np.zeros(self.fes.ndof)
         v[: self.nV] = self.omega0 * perp(xr)
         self._zero_tan = np.zeros(self.nV)
-        self._state = FEMState(0.0, u, v, self.theta0, 0.0, 0.0)
+        self._state = FEMState(0.0, u, v, self.theta0, 0.0, 0.0,
+                               shadow=Shadow.start(self.theta0, self.omega0))
 
     def get_state(self) -> FEMState:
         """A copy of the state (`FEMState`): restoring it reproduces the continuation bit for bit."""
@@ -207,6 +227,11 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         return {"kinetic": kin, "strain": strain, "gravity": grav,
                 "total": kin + strain + grav, "work": st.work, "dissipated": st.dissipated}
 
+    @property
+    def error_estimate(self) -> float:
+        """The estimate of |θ − converged θ| so far [rad] (`accuracy.estimate`)."""
+        return estimate(self._state.shadow, self.space.rate)
+
     def displacement_vector(self) -> np.ndarray:
         """Global displacement coefficients on the vector space (n,) [m]."""
         return self._state.u[: self.nV].copy()
@@ -229,11 +254,27 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         (`schemes.damped_internal_steps`)."""
         self._excited = False
         if self.opt.scheme != "auto":
-            return n
+            return self._accurate_steps(Mz, H, n)
         if self.opt.excited_dt is not None:
             n = self._excited_steps(Mz, H, n)
         if self.beta:
             n = damped_internal_steps(self.rigid, self.theta, self.omega, Mz, H, n, self.beta)
+        return self._accurate_steps(Mz, H, n)
+
+    def _accurate_steps(self, Mz: float, H: float, n: int) -> int:
+        """n, doubled until the composed steps keep the time error within its share of the
+        step's error budget (`accuracy.within_budget`); StepRefused past MAX_INTERNAL_STEPS.
+        n as it is without an accuracy."""
+        if self.accuracy is None:
+            return n
+        while not within_budget(self.rigid, self.theta, self.omega, Mz, H, n,
+                                self._composition(H / n, Mz), self.accuracy, self.t):
+            if 2 * n > MAX_INTERNAL_STEPS:
+                raise StepRefused(f"keeping theta within theta_tol = {self.accuracy.theta_tol:g} "
+                                  f"rad over H = {H!r} s would need more than "
+                                  f"{MAX_INTERNAL_STEPS} internal steps")
+            n *= 2
+            self.stats["accuracy_refinements"] += 1
         return n
 
     def _excited_steps(self, Mz: float, H: float, n: int) -> int:
@@ -256,7 +297,11 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         super()._atomic(Mz, dt, n, t_end)
 
     def _step(self, Mz: float, dt: float):
+        start, omega = self._state, self.omega
+        gammas = self._composition(dt, Mz)
         self._step_halving(Mz, dt, self.opt.max_halvings)
+        shadow = start.shadow or Shadow.start(start.theta, omega)
+        self._state.shadow = shadow.step(self.rigid, Mz, dt, gammas, self.theta)
         self.stats["steps"] += 1
 
     def _step_halving(self, Mz, dt, halvings):
@@ -338,7 +383,7 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         dissipated = st.dissipated + self.elastic.dissipation(u[:nV]) if self.beta \
             else st.dissipated
         self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot,
-                               self._u_tan, du_bar, self._excited, dt, dissipated)
+                               self._u_tan, du_bar, self._excited, dt, dissipated, st.shadow)
 
     # ------------------------------------------------------------------ helpers
     def _proxy_angle(self, u) -> float:

@@ -48,12 +48,13 @@ from ..body.material import NeoHookean
 from ..body.modes import ConstrainedSolver, ModalBasis, compute_basis, frame_constraints
 from ..body.operators import assemble
 from ..body.outputs import ElasticOutputs
+from ..accuracy import Accuracy
 from ..params import PendulumParams
 from ..rigid import RigidProperties
 from ..stepping import SteppedModel, check_initial
 from .flows import ReducedStepFailure, StrangFlows
 from .stiffening import stretch_stiffness
-from .validity import DEFLECTION_LIMIT, MAX_SPIN_FRACTION, ValidityRange
+from .validity import DEFLECTION_LIMIT, MAX_SPIN_FRACTION, ValidityRange, error_rate
 
 DEFAULT_N_MODES = 8  # tip deflection converged to 0.6 % on very_soft (4: 5.9 %, 12: 0.5 %)
 
@@ -69,11 +70,12 @@ class ReducedState:
     Mz_last: float        # torque of the last step [N m]
     work: float           # work done by the drive since the start [J]
     dissipated: float = 0.0  # energy the modal damping dissipated since the start [J]
+    estimate: float = 0.0    # the θ error estimate so far [rad] (`validity.error_rate`)
 
     def copy(self) -> "ReducedState":
         """A deep copy (arrays copied)."""
         return ReducedState(self.t, self.theta, self.L, self.q.copy(), self.v.copy(),
-                            self.Mz_last, self.work, self.dissipated)
+                            self.Mz_last, self.work, self.dissipated, self.estimate)
 
 
 class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
@@ -90,6 +92,8 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         body-frame gravity, centrifugal, rotated traction for a fixed load).
     mesh : ngsolve.Mesh, optional
         A mesh of the body (`body.geometry.make_mesh` by default).
+    accuracy : fmu_pendulum.accuracy.Accuracy, optional
+        What the run asks of θ (a step whose error estimate leaves theta_tol is refused).
     guard : bool
         True: steps beyond the validated range are refused (`validity`). False only to
         measure the model's error beyond it.
@@ -100,10 +104,13 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         The body's static deflection under gravity is beyond linear elasticity.
     """
 
+    fidelity_name = "reduced"
+
     def __init__(self, params: PendulumParams | None = None, theta0: float = 0.0,
                  omega0: float = 0.0, n_modes: int = DEFAULT_N_MODES, mesh=None,
-                 guard: bool = True):
+                 guard: bool = True, accuracy: Accuracy | None = None):
         self.p = (params or PendulumParams()).validate()
+        self.accuracy = accuracy or Accuracy()
         self.theta0, self.omega0 = check_initial(theta0, omega0)
         if int(n_modes) != n_modes or n_modes < 0:
             raise ValueError(f"n_modes must be an integer >= 0, got {n_modes!r}")
@@ -244,6 +251,12 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         th = self._s.theta
         return (T0 + Pc * math.cos(th) + Ps * math.sin(th)) / self._inertia(q)
 
+    @property
+    def error_estimate(self) -> float:
+        """|θ − converged θ| so far, estimated [rad]: the measured error law of the validated
+        range (`validity.error_rate`) charged for every step at its deflection ratio."""
+        return self._s.estimate
+
     def angular_momentum(self) -> float:
         """Angular momentum about the pivot [kg m²/s]."""
         return self._s.L
@@ -315,7 +328,8 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
                 f"({self._Om[0]:.4g} rad/s), outside the validated range of the reduced model")
         self._y = y2
         self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work,
-                               st.dissipated + d1 + d2 if self.beta else st.dissipated)
+                               st.dissipated + d1 + d2 if self.beta else st.dissipated,
+                               st.estimate + dt * error_rate(self.deflection_ratio(omega, Mz)))
         self.stats["steps"] += 1
 
     def _torque_coefficients(self, y, Mz):

@@ -21,6 +21,16 @@ MAX_STATIC_DEFLECTION = 0.05  # static deflection under gravity / body length re
 # 4e-3/3.0e-3 of the drive deflection
 DEFLECTION_LIMIT = 4e-3
 W_DRIVE = 1.35  # weight of the drive deflection in ε (it bends the rod at the hinge)
+# the measured law, charged by `ReducedPendulum.error_estimate` for every step: the θ error per
+# simulated second at the deflection ratio ε
+ERROR_RATE_AT = (2e-5, 1.5e-3, 1.4)    # (rate [rad/s], ε, exponent): rate (ε / ε_ref)^exponent
+
+
+def error_rate(eps: float) -> float:
+    """The reduced model's θ error per simulated second at the deflection ratio ε [rad/s]
+    (ERROR_RATE_AT, the measured law)."""
+    rate, ref, power = ERROR_RATE_AT
+    return rate * (max(eps, 0.0) / ref) ** power
 
 
 class TooSoftForReduced(ValueError):

@@ -116,9 +116,11 @@ class Instance:
             return int(e.status), None
 
     # -- lifecycle
-    def init(self, start_time: float = 0.0, **params):
-        """setupExperiment, parameters, enter/exit initialization; returns the exit status."""
-        self.fmu.setupExperiment(startTime=start_time)
+    def init(self, start_time: float = 0.0, tolerance: float | None = None,
+             stop_time: float | None = None, **params):
+        """setupExperiment (with a tolerance and a stop time if given), parameters, enter/exit
+        initialization; returns the exit status."""
+        self.fmu.setupExperiment(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
         self.t = start_time
         self.fmu.enterInitializationMode()
         self.set(**params)

@@ -1,0 +1,162 @@
+"""Error control: every run ends within theta_tol of its converged reference or is refused.
+
+    python -m benchmarks error_control                      # every scene, hours
+    python -m benchmarks error_control --only steel,steel_torque,steel_hold
+
+The brute-force table of the accuracy issue: the flexible scenes (pendulum_lab.scenes group
+"flexible": the steel default and the flexible bodies, released / under torque / held, undamped
+and damped) and the perturbed set (group "perturbed"), at theta_tol 1e-4 and 1e-5, for fidelity
+auto and full at the FMU's defaults (H = 0.01 s, dt_max 0.04, scheme auto, the horizon the
+scene's length). Per run, in a fresh process: whether it completed or was refused (and why), the
+largest |θ − θ_ref| against the converged reference over the steps it took, its final
+error_estimate, and the wall time. The reference: the twice-finer mesh with small internal
+steps (`reference_settings`), no error control. Verdicts: "ok" when refused or within
+theta_tol; "bounds" when the estimate is at least the true error; "within 10x" when it is at
+most ten times it (the true error floored at 1e-9 rad). Writes
+benchmarks/results/error_control.{md,csv} and the references to error_control_references.json.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import (RESULTS, compatible, parse_or_work, read_json, result_header,  # noqa: E402
+                    run_worker, seal, write_csv, write_json, write_md)
+from pendulum_lab.scenes import FLEXIBLE, PERTURBED, H  # noqa: E402
+
+OUTPUTS = ("error_control.md", "error_control.csv", "error_control_references.json")
+TOLS = (1e-4, 1e-5)
+KINDS = ("auto", "full")
+REF_CACHE = RESULTS / "error_control_references.json"
+FLOOR = 1e-9   # [rad] the true error below which the estimate's ratio is taken against this
+
+
+def scene(name: str):
+    return FLEXIBLE[name] if name in FLEXIBLE else PERTURBED[name]
+
+
+def reference_settings(name: str) -> tuple[str, float]:
+    """(scheme, dt_max) of the scene's reference on the twice-finer mesh: the midpoint rule at
+    small steps on a heavily damped body (the compositions are unstable there), else suzuki4."""
+    sc = scene(name)
+    if sc.params.get("damping_ratio", 0.0) >= 0.1:
+        return "em2", 0.0002
+    return "suzuki4", 0.00125
+
+
+def worker(c: dict) -> dict:
+    """One run (c["kind"] a fidelity, c["tol"]) or the reference of scene c["scene"]."""
+    from fmu_pendulum import PendulumParams, SolverOptions, StepFailure
+    from fmu_pendulum.accuracy import Accuracy
+    from fmu_pendulum.fidelity import make_model
+    sc = scene(c["scene"])
+    p = PendulumParams(**sc.params)
+    if c["kind"] == "reference":
+        scheme, dt_max = reference_settings(c["scene"])
+        p = p.with_(maxh=p.maxh / 2, max_dofs=10 ** 6)
+        m = make_model("full", p, sc.theta0, sc.omega0, SolverOptions(scheme=scheme),
+                       accuracy=Accuracy(1.0, sc.t_end))
+    else:
+        dt_max = 0.04
+        try:
+            m = make_model(c["kind"], p, sc.theta0, sc.omega0, SolverOptions(),
+                           accuracy=Accuracy(c["tol"], sc.t_end))
+        except ValueError as e:
+            return {"theta": [], "status": "refused at init", "reason": str(e)[:300],
+                    "estimate": math.nan, "wall": 0.0}
+    law, theta, status, reason = sc.law(m.rigid), [m.theta], "completed", ""
+    t0 = time.perf_counter()
+    for k in range(int(round(sc.t_end / H))):
+        try:
+            m.advance(law(m.theta, m.omega, k * H), H, dt_max)
+        except StepFailure as e:
+            status, reason = f"refused at {k * H:.2f} s", f"{e.kind}: {str(e)[:240]}"
+            break
+        theta.append(m.theta)
+    return {"theta": theta, "status": status, "reason": reason, "wall": time.perf_counter() - t0,
+            "estimate": float(getattr(m, "error_estimate", math.nan))}
+
+
+def configurations(names, references: dict):
+    cfgs = [dict(scene=n, kind="reference") for n in names if n not in references]
+    return cfgs + [dict(scene=n, kind=k, tol=tol) for n in names for tol in TOLS for k in KINDS]
+
+
+def verdict(run: dict, ref, tol: float) -> dict:
+    """The row of one run against its reference (None: no reference)."""
+    th = np.asarray(run["theta"])
+    row = {"status": run["status"], "estimate": run["estimate"],
+           "wall_per_sim_s": run["wall"] / max((len(th) - 1) * H, 1e-12), "reason": run["reason"]}
+    if ref is None or not len(ref["theta"]) or not len(th):
+        return dict(row, ok="no reference" if ref is None or not len(ref["theta"]) else "refused")
+    n = min(len(th), len(ref["theta"]))
+    err = float(np.max(np.abs(th[:n] - np.asarray(ref["theta"][:n]))))
+    est = run["estimate"]
+    return dict(row, theta_err=err,
+                ok="ok" if (run["status"] != "completed" or err <= tol) else "WRONG OK",
+                bounds="yes" if est >= err else "no",
+                within_10x="yes" if est <= 10 * max(err, FLOOR) else "no",
+                ratio=est / max(err, FLOOR))
+
+
+def load_references(header: dict) -> dict:
+    if not REF_CACHE.exists():
+        return {}
+    stored = read_json(REF_CACHE)
+    ok = isinstance(stored, dict) and compatible(stored.get("header"), header)
+    return stored.get("references", {}) if ok else {}
+
+
+def table(rows: list[dict]) -> str:
+    cols = ["scene", "theta_tol", "fidelity", "status", "theta_err", "estimate", "ratio", "ok",
+            "bounds", "within_10x", "wall_per_sim_s"]
+    out = ["| " + " | ".join(cols) + " | reason |", "|" + "---|" * (len(cols) + 1)]
+    for r in rows:
+        cells = [f"{r[c]:.3g}" if isinstance(r.get(c), float) else str(r.get(c, "")) for c in cols]
+        out.append("| " + " | ".join(cells) + f" | {r.get('reason', '')[:160]} |")
+    return "\n".join(out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", help="comma-separated scene names")
+    a = parse_or_work(ap, worker, argv)
+    if a is None:
+        return
+    names = a.only.split(",") if a.only else [*FLEXIBLE, *PERTURBED]
+    info = result_header("error_control", H=H, tolerances=list(TOLS), fidelities=list(KINDS))
+    refs = load_references(info)
+    rows, hashes = [], []
+    for c in configurations(names, refs):
+        t0 = time.perf_counter()
+        out = run_worker(Path(__file__), c)
+        hashes.append(out.pop("source_hash", None))
+        if c["kind"] == "reference":
+            refs[c["scene"]] = out if out["status"] == "completed" else {"theta": []}
+            write_json(REF_CACHE, info, {"references": refs})
+        else:
+            rows.append(dict(scene=c["scene"], theta_tol=c["tol"], fidelity=c["kind"],
+                             **verdict(out, refs.get(c["scene"]), c["tol"])))
+            print(table(rows[-1:]).splitlines()[-1], f"({time.perf_counter() - t0:.0f} s)",
+                  flush=True)
+    info = seal(info, [h for h in hashes if h])
+    write_csv(RESULTS / "error_control.csv", rows, info)
+    wrong = [r for r in rows if r.get("ok") == "WRONG OK"]
+    summary = [f"- runs: {len(rows)}; wrong OKs (completed beyond theta_tol): {len(wrong)}",
+               f"- estimate bounds the error: "
+               f"{sum(r.get('bounds') == 'yes' for r in rows)} of "
+               f"{sum('bounds' in r for r in rows)}; within 10x: "
+               f"{sum(r.get('within_10x') == 'yes' for r in rows)}"]
+    write_md(RESULTS / "error_control.md", info,
+             "# Error control against converged references\n\n" + "\n".join(summary) + "\n\n"
+             + table(rows) + "\n")
+
+
+if __name__ == "__main__":
+    main()
