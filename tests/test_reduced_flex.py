@@ -53,8 +53,8 @@ def test_prestressed_frequency_rises_with_tension(small_swing):
     below it when the body stands upside down (compression), by the same amount to first
     order (measured +9.2 % / −10.3 % on very_soft)."""
     _, red = small_swing
-    w_hang = math.sqrt(red._oscillators(0.0, 0.0, 0.01)[0][0])
-    w_up = math.sqrt(red._oscillators(math.pi, 0.0, 0.01)[0][0])
+    w_hang = math.sqrt(red.pre_stressed_eigenvalues(0.0, 0.0)[0])
+    w_up = math.sqrt(red.pre_stressed_eigenvalues(math.pi, 0.0)[0])
     w0 = red._Om[0]
     assert 1.05 < w_hang / w0 < 1.15
     assert 0.85 < w_up / w0 < 0.95

@@ -46,7 +46,7 @@ HAND_BACK_ENERGY = 0.25  # ... if the projected state's energy is off by less th
                          # of the elastic energy
 ABSURD_SAG = 0.5    # refuse a body whose linear static sag exceeds this share of its length
 MEMBERS = ("rigid", "reduced", "full")  # the fidelities auto chooses among
-_DELEGATED = frozenset(("t", "theta", "omega", "alpha", "energy", "angular_momentum",
+_DELEGATED = frozenset(("alpha", "energy", "angular_momentum",
                         "max_von_mises", "tip_deflection", "root_strain"))
 
 
@@ -166,8 +166,23 @@ class AutoPendulum:
         """Work counters of each member model built so far, by name."""
         return {name: dict(m.stats) for name, m in self.models.items() if hasattr(m, "stats")}
 
+    @property
+    def t(self) -> float:
+        """Time [s] (the active model's)."""
+        return self.models[self._active].t
+
+    @property
+    def theta(self) -> float:
+        """Rotation angle [rad] (the active model's)."""
+        return self.models[self._active].theta
+
+    @property
+    def omega(self) -> float:
+        """Angular velocity [rad/s] (the active model's)."""
+        return self.models[self._active].omega
+
     def __getattr__(self, name):
-        # the outputs t, theta, omega, alpha and the output methods are the active model's
+        # alpha and the output methods are the active model's (t, theta, omega: the properties)
         if name in _DELEGATED:
             return getattr(self.model, name)
         raise AttributeError(name)
@@ -181,11 +196,18 @@ class AutoPendulum:
         """Advance by H [s] with the model the motion needs (module docstring); atomic."""
         Mz, H = check_inputs(Mz, H)
         check_positive("dt_max", dt_max)
-        start, n_events = self.get_state(), len(self.events)
+        active, calm, n_events = self._active, self._calm_since, len(self.events)
+        # the reduced model rolls back without copies (`ReducedPendulum.checkpoint`); a step that
+        # starts on another model, through its state copy
+        start = self.models["reduced"].checkpoint() if active == "reduced" else self.get_state()
         try:
             self._advance(Mz, H, dt_max)
         except BaseException:
-            self.set_state(start)
+            if active == "reduced":
+                self.models["reduced"].restore(start)
+                self._active, self._calm_since = active, calm
+            else:
+                self.set_state(start)
             del self.events[n_events:]
             raise
 
@@ -210,7 +232,7 @@ class AutoPendulum:
             self.models["rigid"].advance(Mz, H, dt_max)
 
     def _peak_rate(self, Mz: float, H: float) -> float:
-        m = self.model
+        m = self.models[self._active]
         om = m.omega
         return max(abs(om), abs(om + float(m.rigid.alpha(m.theta, Mz)) * H))
 

@@ -3,7 +3,10 @@
 R: θ, L with the elastic coordinates and momenta frozen, a one-degree-of-freedom pendulum
 integrated by a symmetric Störmer–Verlet composition (Yoshida 4th or 8th order, sub-stepped so
 that the rate times the sub-step stays below a bound); E: the elastic oscillators with θ, L
-frozen, diagonalized per half step and propagated exactly (`model` docstring).
+frozen, propagated exactly in an eigenbasis of their pre-stressed stiffness (`model` docstring;
+the eigenbasis of a grid cell, `bases`). The whole step runs in that eigenbasis: q and q̇ enter
+it once and leave it once, and the products the rigid flow needs are one matrix product of the
+coordinates (`bases.EigenCell.B`).
 """
 from __future__ import annotations
 
@@ -48,8 +51,11 @@ def damped_propagators(lam: np.ndarray, c: np.ndarray, tau: float):
     half = 0.5 * c
     w2 = lam - half * half
     x2 = w2 * tau * tau
-    C, S = np.empty_like(lam), np.empty_like(lam)
     decay = np.exp(-half * tau)
+    if x2.min() >= 1e-8:            # every mode underdamped (the common case)
+        wd = np.sqrt(w2)
+        return decay * np.cos(wd * tau), decay * np.sin(wd * tau) / wd
+    C, S = np.empty_like(lam), np.empty_like(lam)
     near = np.abs(x2) < 1e-8        # nearly critical: the series of cos and sin(x)/x
     C[near] = decay[near] * (1.0 - 0.5 * x2[near])
     S[near] = decay[near] * tau * (1.0 - x2[near] / 6.0)
@@ -65,8 +71,23 @@ def damped_propagators(lam: np.ndarray, c: np.ndarray, tau: float):
     return C, S
 
 
+class Scratch:
+    """Work arrays of one model's step for m elastic coordinates: every use overwrites them
+    entirely, so they carry nothing from one step to the next (numpy's per-array overhead is most
+    of a step's cost at this size)."""
+    __slots__ = ("ell", "ell_u", "z", "e", "t", "bx", "x", "u")
+
+    def __init__(self, m: int):
+        self.ell = np.empty(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)
+        self.ell_u = self.ell[6:]
+        self.z, self.e = np.empty(m, complex), np.empty(m, complex)
+        self.t, self.x, self.u = np.empty(m), np.empty(m), np.empty(m)
+        self.bx = np.empty(5 * m + 5)
+
+
 class StrangFlows:
-    """The sub-flows of `model.ReducedPendulum`'s step (module docstring)."""
+    """The sub-flows of `model.ReducedPendulum`'s step (module docstring); the model provides
+    `_scratch` (`Scratch`)."""
 
     @staticmethod
     def _schedule(coeffs, n, h):
@@ -75,98 +96,121 @@ class StrangFlows:
         kicks = [0.5 * drifts[0]] + [0.5 * (a + b) for a, b in zip(drifts[:-1], drifts[1:])]
         return kicks + [0.5 * drifts[-1]], drifts
 
-    def _elastic(self, y, th, L, Mz, tau):
-        """E(τ): exact flow of q̈ + C q̇ + K(θ, L) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇
-        held, C the modal damping (`_damped_modes`, none when undamped); returns the new
-        extended vector and the energy the damping dissipated [J].
+    def _strang(self, th, L, q, v, aq, Mz, dt):
+        """One step E(dt/2) ∘ R(dt) ∘ E(dt/2) from θ, L, q, q̇ with a·q = aq; returns
+        (θ, L, q, q̇, dissipated energy [J])."""
+        tau = 0.5 * dt
+        s, c = math.sin(th), math.cos(th)
+        om = L / (self._I0 + 2.0 * aq)
+        cell = self._bases.cell(th, s, c, om * om)
+        V, sc = cell.V, self._scratch
+        x, u, d1 = self._elastic(np.dot(q, V, out=sc.x), np.dot(v, V, out=sc.u), cell, s, c, om,
+                                 Mz, tau)
+        th, L, aq = self._rigid(th, L, x, u, cell, Mz, dt)
+        s, c = math.sin(th), math.cos(th)
+        om = L / (self._I0 + 2.0 * aq)
+        cell2 = self._bases.cell(th, s, c, om * om)
+        if cell2 is not cell:       # into the other basis: x' = V₂ᵀ V x
+            V = cell2.V
+            x, u = np.dot(np.dot(cell.V, x), V), np.dot(np.dot(cell.V, u), V)
+        x, u, d2 = self._elastic(x, u, cell2, s, c, om, Mz, tau)
+        return th, L, np.dot(V, x), np.dot(V, u), d1 + d2
+
+    def _elastic(self, x, u, cell, s, c, om, Mz, tau):
+        """E(τ): exact flow of q̈ + C q̇ + K(θ, ω) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇
+        held, C the modal damping (`_damped_modes`, none when undamped), in the coordinates
+        x = Vᵀq, u = Vᵀq̇ of the cell's eigenbasis; returns the new x, u and the energy the
+        damping dissipated [J].
 
         K = diag(Ω²) + ω²(K_G,c − I) + sin θ K_G,x + cos θ K_G,y is the stiffness with the
         centrifugal softening and the preload stiffening (stiffening.py) at the frozen θ and ω,
-        diagonalized per half step (eigh, m × m); no stiffness term is explicit (a held
-        stiffness δ amplifies by 1 + δ/Ω²·(1 − cos Ωτ) per half step: measured unstable on
-        very_soft). The frame rate is needed to first order in q: ω = L/(I₀ + 2aᵀq) (with L/I₀
-        the tip error on very_soft grows from 11 to 13 %).
-        y is the extended vector [q; q̇; Gq; cx·q; cy·q; t_q·q; j_q·q; a·q]."""
-        m = self.m
-        om = L / (self._I0 + 2.0 * float(y[-1]))
-        c, s = math.cos(th), math.sin(th)
-        om2 = om * om
-        z = np.array((s, c, Mz, 0.0, om2) if self.p.follower else (s, c, Mz * c, Mz * s, om2))
-        lam, V, w, cw, sw = self._oscillators(th, om2, tau)
-        q, v = y[:m], y[m:2 * m]
-        qh, vh = V.T @ q, V.T @ v
-        qs = (V.T @ (self._Fm @ z + (2.0 * om) * (self._G @ v))) / lam   # static deflection
-        dq = qh - qs
-        if self.beta:
-            q1h, v1h, dissipated = self._damped_modes(lam, V, dq, vh, tau)
-            q1, v1 = V @ (qs + q1h), V @ v1h
-        else:
-            q1 = V @ (qs + cw * dq + (sw / w) * vh)
-            v1 = V @ (cw * vh - (w * sw) * dq)
-            dissipated = 0.0
-        return np.concatenate((q1, v1, self._Cg @ q1)), dissipated
+        diagonal in the cell's basis up to the bounded coupling of `bases`; no stiffness term is
+        explicit (a held stiffness δ amplifies by 1 + δ/Ω²·(1 − cos Ωτ) per half step: measured
+        unstable on very_soft). The frame rate is needed to first order in q:
+        ω = L/(I₀ + 2aᵀq) (with L/I₀ the tip error on very_soft grows from 11 to 13 %)."""
+        m, sc = self.m, self._scratch
+        # [λ̃; Vᵀ(F + 2ωGq̇)] in one product (`bases.EigenCell.LF`)
+        sc.ell[:6] = (1.0, om * om, s, c, Mz, 0.0) if self.p.follower else \
+            (1.0, om * om, s, c, Mz * c, Mz * s)
+        np.multiply(u, 2.0 * om, out=sc.ell_u)
+        lf = np.dot(cell.LF, sc.ell)
+        lam = lf[:m]
+        if not lam[0] > 0.0:
+            raise ReducedStepFailure(
+                f"the pre-stressed body lost its stiffness (lowest eigenvalue {lam[0]:.4g} rad²/s² "
+                f"at ω² = {om * om:.4g} rad²/s², θ = {math.atan2(s, c):.4g} rad): buckling, beyond "
+                f"this model")
+        qs = lf[m:] / lam   # static deflection
+        if cell.damping is not None:
+            x1, u1, dissipated = self._damped_modes(lam, cell.damping, x - qs, u, tau)
+            return x1 + qs, u1, dissipated
+        # undamped: (x − q_s) + i u/w turns by e^(−iwτ) (w² = λ), the exact oscillator flow
+        w, z, e = np.sqrt(lam), sc.z, sc.e
+        np.exp(np.multiply(w, -1j * tau, out=e), out=e)
+        np.subtract(x, qs, out=z.real)
+        np.divide(u, w, out=z.imag)
+        np.multiply(z, e, out=z)
+        return z.real + qs, z.imag * w, 0.0
 
-    def _damped_modes(self, lam, V, dq, vh, tau):
+    @staticmethod
+    def _damped_modes(lam, c, dq, vh, tau):
         """The exact flow of the modes y'' + cᵢ y' + λᵢ y = 0 over τ about their static
         deflection, with the modal damping cᵢ = β (Vᵀ diag(Ω²) V)ᵢᵢ: the stiffness-proportional
         damping of the unstressed body (`body.damping`) in the eigenbasis V of the pre-stressed
         stiffness (exactly β Ωᵢ² without preload); returns (y(τ), y'(τ), dissipated energy [J])."""
-        c = self.beta * ((V * V).T @ self._Om2)
         C, S = damped_propagators(lam, c, tau)
         q1 = C * dq + S * (vh + 0.5 * c * dq)
         v1 = C * vh - S * (lam * dq + 0.5 * c * vh)
         dissipated = 0.5 * float(vh @ vh + lam @ (dq * dq) - v1 @ v1 - lam @ (q1 * q1))
         return q1, v1, dissipated
 
-    def _oscillators(self, th, om2, tau):
-        """Eigen-decomposition (λ, V) of K(θ, ω²), its frequencies w and cos/sin(w τ)."""
-        K = self._Kbase + om2 * self._Kc + math.sin(th) * self._Kx + math.cos(th) * self._Ky
-        K[self._diag] += self._Om2 - om2
-        lam, V = np.linalg.eigh(K)
-        if not lam[0] > 0.0:
-            raise ReducedStepFailure(
-                f"the pre-stressed body lost its stiffness (lowest eigenvalue {lam[0]:.4g} rad²/s² "
-                f"at ω² = {om2:.4g} rad²/s², θ = {th:.4g} rad): buckling, beyond this model")
-        w = np.sqrt(lam)
-        return lam, V, w, np.cos(w * tau), np.sin(w * tau)
-
-    def _rigid(self, th, L, y, Mz, h):
-        """R(h): θ, L with q and p = q̇ − ωGq frozen; updates q̇ in y in place, returns θ, L.
+    def _rigid(self, th, L, x, u, cell, Mz, h):
+        """R(h): θ, L with q and p = q̇ − ωGq frozen; updates q̇ (u, in the coordinates of the cell's
+        basis) in place, returns θ, L and a·q.
 
         With Gq fixed: qᵀGq̇ = −(Gq)·q̇, J = I(q) − |Gq|², qᵀGp = −(Gq)·q̇ + ω₀|Gq|²."""
-        m = self.m
-        q, v, Gq = y[:m], y[m:2 * m], y[2 * m:3 * m]
-        gv, gg = float(Gq @ v), float(Gq @ Gq)
-        Iq = self._I0 + 2.0 * float(y[-1]) + float(q @ (q - self._Kc @ q))
+        m, sc = self.m, self._scratch
+        Bx = np.dot(cell.B, x, out=sc.bx)
+        gx = Bx[:m]
+        qIq, kx, ky, gg = np.dot(Bx[m:5 * m].reshape(4, m), x).tolist()
+        aq, cxq, cyq, tqq, jqq = Bx[5 * m:].tolist()
+        gv = float(np.dot(gx, u))
+        Iq = self._I0 + 2.0 * aq + qIq
         om0 = (L + gv) / Iq
         c = -gv + om0 * gg
         iJ = 1.0 / (Iq - gg)
-        T0, Pc, Ps = self._torque_coefficients(y, Mz)
+        T0, Pc, Ps = self._torque_coefficients(kx, ky, cxq, cyq, tqq, jqq, Mz)
         if Pc == 0.0 and Ps == 0.0:  # constant moment: one Verlet step is exact
             th += h * (L + 0.5 * h * T0 - c) * iJ
             L += h * T0
             self.stats["rigid_stages"] += 1
         else:
-            # the moment varies with the pendulum frequency and, spinning, with the rate itself
-            rate = max(math.sqrt((abs(Pc) + abs(Ps)) * iJ), abs(om0))
-            if not rate * h <= _ETA4 * MAX_RIGID_STAGES:
-                raise ReducedStepFailure(f"rate {rate:.3g} rad/s over h = {h!r} s would need "
-                                         f"more than {MAX_RIGID_STAGES} rigid sub-steps")
-            n4 = max(1, math.ceil(rate * h / _ETA4))
-            n8 = max(1, math.ceil(rate * h / _ETA8))
-            key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)
-            sched = self._schedules.get(key)
-            if sched is None:
-                if len(self._schedules) >= 16:
-                    self._schedules.pop(next(iter(self._schedules)))
-                sched = self._schedules[key] = self._schedule(
-                    _Y4 if key[0] == 4 else _Y8, key[1], h)
-            kicks, drifts = sched
-            cos, sin = math.cos, math.sin
-            for k, d in zip(kicks, drifts):
-                L += k * (T0 + Pc * cos(th) + Ps * sin(th))
-                th += d * (L - c) * iJ
-            L += kicks[-1] * (T0 + Pc * cos(th) + Ps * sin(th))
-            self.stats["rigid_stages"] += len(drifts)
-        v += ((L - c) * iJ - om0) * Gq   # p frozen: q̇ = p + ω G q follows the new rate
+            th, L = self._verlet(th, L, T0, Pc, Ps, c, iJ, om0, h)
+        # p frozen: q̇ = p + ω G q follows the new rate
+        np.add(u, np.multiply(gx, (L - c) * iJ - om0, out=sc.t), out=u)
+        return th, L, aq
+
+    def _verlet(self, th, L, T0, Pc, Ps, c, iJ, om0, h):
+        """θ, L after h of L̇ = T₀ + P_c cos θ + P_s sin θ, θ̇ = (L − c)/J by the composition."""
+        # the moment varies with the pendulum frequency and, spinning, with the rate itself
+        rate = max(math.sqrt((abs(Pc) + abs(Ps)) * iJ), abs(om0))
+        if not rate * h <= _ETA4 * MAX_RIGID_STAGES:
+            raise ReducedStepFailure(f"rate {rate:.3g} rad/s over h = {h!r} s would need "
+                                     f"more than {MAX_RIGID_STAGES} rigid sub-steps")
+        n4 = max(1, math.ceil(rate * h / _ETA4))
+        n8 = max(1, math.ceil(rate * h / _ETA8))
+        key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)
+        sched = self._schedules.get(key)
+        if sched is None:
+            if len(self._schedules) >= 16:
+                self._schedules.pop(next(iter(self._schedules)))
+            sched = self._schedules[key] = self._schedule(_Y4 if key[0] == 4 else _Y8,
+                                                          key[1], h)
+        kicks, drifts = sched
+        cos, sin = math.cos, math.sin
+        for k, d in zip(kicks, drifts):
+            L += k * (T0 + Pc * cos(th) + Ps * sin(th))
+            th += d * (L - c) * iJ
+        L += kicks[-1] * (T0 + Pc * cos(th) + Ps * sin(th))
+        self.stats["rigid_stages"] += len(drifts)
         return th, L

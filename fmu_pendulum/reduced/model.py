@@ -51,7 +51,8 @@ from ..body.outputs import ElasticOutputs
 from ..params import PendulumParams
 from ..rigid import RigidProperties
 from ..stepping import SteppedModel, check_initial
-from .flows import ReducedStepFailure, StrangFlows
+from .bases import BasisCache
+from .flows import ReducedStepFailure, Scratch, StrangFlows
 from .stiffening import stretch_stiffness
 from .validity import DEFLECTION_LIMIT, MAX_SPIN_FRACTION, ValidityRange
 
@@ -115,6 +116,9 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         self.ops = assemble(self.mesh, self.p)
         self._precompute(int(n_modes))
         self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0   # the Kelvin–Voigt factor [s] (`body.damping`)
+        self._scratch = Scratch(self.m)
+        self._bases = BasisCache(self._Om2, self._Kc, self._Kx, self._Ky, self._G, self._Fm,
+                                 self._lin, self.beta)
         self.stats = {"steps": 0, "rigid_stages": 0}
         self._schedules = {}
         self.reset()
@@ -131,7 +135,6 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         self.modes: ModalBasis = compute_basis(ops, n_modes, self._basis_loads(), solver)
         Phi = self.modes.Phi
         self.m = Phi.shape[1]
-        self._loads_at = 3 * self.m  # offset of (cx·q, cy·q, t_q·q, j_q·q, a·q) in the extended vector
         self._Om2 = self.modes.omega2.copy()
         self._Om = np.sqrt(self._Om2)
         MPhi = M @ Phi
@@ -147,9 +150,11 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         self._jq = Phi.T @ perp(f_t)
         # body-frame force on the modes: F = Fm @ (sin θ, cos θ, Mz_c, Mz_s, ω²)
         self._Fm = np.column_stack([self._cx, self._cy, self._tq, -self._jq, self._a])
-        self._Cg = np.vstack([self._G, self._cx, self._cy, self._tq, self._jq, self._a])
+        self._lin = np.vstack([self._a, self._cx, self._cy, self._tq, self._jq])
         self._f_t, self._f_grav = f_t, f_grav
         self._precompute_preloads(solver, f_t, f_grav, ns)
+        # (I − K_c) q and lin q: the products of `_products`
+        self._Bm = np.vstack([np.eye(self.m) - self._Kc, self._lin])
 
     def _basis_loads(self) -> list:
         """The body-frame loads whose static responses join the basis."""
@@ -177,47 +182,58 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         self._defl_t = float(np.max(np.hypot(u_t[:ns], u_t[ns:]))) / length   # per N m
         self._Kc, self._Kx, self._Ky = stretch_stiffness(self.mesh, ops.V, self.material, p,
                                                          self.modes.Phi, self._u_pre)
-        self._Kbase = np.zeros((self.m, self.m))
-        self._diag = np.diag_indices(self.m)
 
     # ------------------------------------------------------------------ state
     def reset(self):
         """Back to the rigid initial state (θ0, ω0), undeformed, at t = 0."""
-        m = self.m
-        self._s = ReducedState(0.0, self.theta0, self.omega0 * self._I0, np.zeros(m),
-                               np.zeros(m), 0.0, 0.0)
-        self._y = self._extend(np.zeros(m), np.zeros(m))
+        q = np.zeros(self.m)
+        self._commit(0.0, self.theta0, self.omega0 * self._I0, q, q.copy(), 0.0, 0.0, 0.0,
+                     self._products(q))
 
-    def _extend(self, q, v):
-        """[q; q̇; Cg q]: the state with the products every sub-flow needs."""
-        return np.concatenate([q, v, self._Cg @ q])
+    def _commit(self, t, th, L, q, v, Mz, work, dissipated, P):
+        """Make (t, θ, L, q, q̇, Mz, work, dissipated) the state; P = `_products(q)`. The arrays
+        are never written into afterwards (a step makes new ones)."""
+        self._t, self._th, self._L, self._q, self._v = t, th, L, q, v
+        self._Mz, self._work, self._diss, self._P = Mz, work, dissipated, P
+        self._om = L / self._inertia_of(P)
+
+    def _products(self, q) -> tuple:
+        """(qᵀ(I − K_c)q, a·q, c_x·q, c_y·q, t_q·q, j_q·q): what ω, the drive's work and the next
+        step need of q, a pure function of the state."""
+        Bq = np.dot(self._Bm, q)
+        return (float(np.dot(Bq[: self.m], q)), *Bq[self.m:].tolist())
+
+    def _inertia_of(self, P) -> float:
+        """I(q) of `_inertia` from the products P of q."""
+        return self._I0 + 2.0 * P[1] + P[0]
 
     def get_state(self) -> ReducedState:
         """A copy of the state (`ReducedState`): restoring it reproduces the continuation bit for bit."""
-        s = self._s.copy()
-        s.q, s.v = self._y[: self.m].copy(), self._y[self.m:2 * self.m].copy()
-        return s
+        return ReducedState(self._t, self._th, self._L, self._q.copy(), self._v.copy(),
+                            self._Mz, self._work, self._diss)
 
     def set_state(self, state: ReducedState):
         """Restore a state of `get_state` (ValueError if it has another number of elastic coordinates)."""
         if np.shape(state.q) != (self.m,) or np.shape(state.v) != (self.m,):
             raise ValueError(f"state does not belong to this model ({self.m} elastic coordinates)")
-        self._s = state.copy()
-        self._y = self._extend(np.asarray(state.q, float), np.asarray(state.v, float))
+        q, v = np.array(state.q, dtype=float), np.array(state.v, dtype=float)
+        self._commit(float(state.t), float(state.theta), float(state.L), q, v,
+                     float(state.Mz_last), float(state.work), float(state.dissipated),
+                     self._products(q))
 
     def _set_time(self, t: float):
-        self._s.t = t
+        self._t = t
 
     # ------------------------------------------------------------------ outputs
     @property
     def t(self) -> float:
         """Time [s]."""
-        return self._s.t
+        return self._t
 
     @property
     def theta(self) -> float:
         """Frame angle [rad], unwrapped; equals the full model's best-fit rotation proxy."""
-        return self._s.theta
+        return self._th
 
     def _inertia(self, q) -> float:
         """I(q) = (X + Φq)ᵀ M (X + Φq) − qᵀK_G,c q, inertia about the pivot [kg m²] (the last
@@ -234,33 +250,32 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
     @property
     def omega(self) -> float:
         """Angular momentum over current inertia L/I [rad/s] (the full model's proxy)."""
-        return self._s.L / self._inertia(self._y[: self.m])
+        return self._om
 
     @property
     def alpha(self) -> float:
         """L̇ / I [rad/s²]: the moment about the pivot under the held torque over the inertia."""
-        q = self._y[: self.m]
-        T0, Pc, Ps = self._torque_coefficients(self._y, self._s.Mz_last)
-        th = self._s.theta
-        return (T0 + Pc * math.cos(th) + Ps * math.sin(th)) / self._inertia(q)
+        _, kx, ky = self._second_order(self._q)
+        _, _, cxq, cyq, tqq, jqq = self._P
+        T0, Pc, Ps = self._torque_coefficients(kx, ky, cxq, cyq, tqq, jqq, self._Mz)
+        th = self._th
+        return (T0 + Pc * math.cos(th) + Ps * math.sin(th)) / self._inertia_of(self._P)
 
     def angular_momentum(self) -> float:
         """Angular momentum about the pivot [kg m²/s]."""
-        return self._s.L
+        return self._L
 
     def energy(self) -> dict:
         """Kinetic, strain, gravity energy and total [J], and the drive work [J]."""
-        m = self.m
-        q, v = self._y[:m], self._y[m:2 * m]
-        om = self._frame_rate(self._s.L, q, v)
+        q, v = self._q, self._v
+        om = self._frame_rate(self._L, q, v)
         vel = v - om * (self._G @ q)  # p = q̇ − ωGq: T = ½ω²(I − |Gq|²) + ½|p|²
         Gq = self._G @ q
         kin = 0.5 * om * om * (self._inertia(q) - float(Gq @ Gq)) + 0.5 * float(vel @ vel)
         strain = 0.5 * float(self._Om2 @ (q * q))
-        grav = self._gravity_energy(self._s.theta, q)
+        grav = self._gravity_energy(self._th, q)
         return {"kinetic": kin, "strain": strain, "gravity": grav,
-                "total": kin + strain + grav, "work": self._s.work,
-                "dissipated": self._s.dissipated}
+                "total": kin + strain + grav, "work": self._work, "dissipated": self._diss}
 
     def _gravity_energy(self, th, q) -> float:
         """−f_gravᵀ x, zero at the pivot height, as in the full model [J]."""
@@ -271,11 +286,11 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
 
     def elastic_displacement(self) -> np.ndarray:
         """Body-frame elastic displacement Φq as a coefficient vector (n,) [m]."""
-        return self.modes.Phi @ self._y[: self.m]
+        return self.modes.Phi @ self._q
 
     def tip_deflection(self) -> float:
         """As FieldOutputs.tip_deflection (the body-frame field is Φq), without the field."""
-        return float(self._tip_q @ self._y[: self.m])
+        return float(self._tip_q @ self._q)
 
     def displacement_vector(self) -> np.ndarray:
         """Global displacement R(θ)(X + Φq) − X as coefficients on the vector space (n,) [m]."""
@@ -284,25 +299,47 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
     @property
     def frame_rate(self) -> float:
         """θ̇ of the body frame [rad/s] (handover.py maps states through it)."""
-        m = self.m
-        return self._frame_rate(self._s.L, self._y[:m], self._y[m:2 * m])
+        return self._frame_rate(self._L, self._q, self._v)
+
+    def pre_stressed_eigenvalues(self, theta: float, omega: float) -> np.ndarray:
+        """The eigenvalues of the pre-stressed modal stiffness K(θ, ω²) (`bases`), ascending [1/s²]."""
+        return self._bases.exact(theta, omega * omega).LF[: self.m, 0].copy()
 
     # ------------------------------------------------------------------ stepping
+    def checkpoint(self) -> tuple:
+        """The state without copies, for `restore` (a step replaces the state's arrays and never
+        writes into them): what `get_state` is, cheaper, for a caller that only rolls back."""
+        return (self._t, self._th, self._L, self._q, self._v, self._Mz, self._work, self._diss,
+                self._P)
+
+    def restore(self, checkpoint: tuple):
+        """Back to the state of a `checkpoint` of this model."""
+        self._commit(*checkpoint)
+
+    def _atomic(self, Mz: float, dt: float, n: int, t_end: float):
+        """`SteppedModel._atomic` with a `checkpoint`."""
+        saved = self.checkpoint()
+        try:
+            for _ in range(n):
+                self._step(Mz, dt)
+        except BaseException:
+            self.restore(saved)
+            raise
+        self._t = t_end  # no accumulated round-off in the communication time
+
     def _step(self, Mz: float, dt: float):
         """One Strang step of dt [s] with the torque Mz [N m] held (module docstring)."""
-        st = self._s
-        th0, L0, y0 = st.theta, st.L, self._y
-        y1, d1 = self._elastic(y0, th0, L0, Mz, 0.5 * dt)
-        th1, L1 = self._rigid(th0, L0, y1, Mz, dt)
-        y2, d2 = self._elastic(y1, th1, L1, Mz, 0.5 * dt)
-        work = st.work
+        th0, P0 = self._th, self._P
+        th1, L1, q, v, dissipated = self._strang(th0, self._L, self._q, self._v, P0[1], Mz, dt)
+        P = self._products(q)
+        work = self._work
         if Mz != 0.0:
-            la = self._loads_at
-            if self.p.follower:  # t_q·q is carried in the extended vector
-                work += Mz * (th1 - th0 + float(y2[la + 2] - y0[la + 2]))
+            if self.p.follower:  # the drive turns with the frame and the modes' t_q·q
+                work += Mz * (th1 - th0 + (P[4] - P0[4]))
             else:
-                work += self._dead_potential(th0, y0, Mz) - self._dead_potential(th1, y2, Mz)
-        if not (math.isfinite(th1) and math.isfinite(L1) and math.isfinite(y2.sum())):
+                work += self._dead_potential(th0, P0, Mz) - self._dead_potential(th1, P, Mz)
+        # q·q is in P[0]; q̇ follows from finite θ, L and q (exact propagation)
+        if not math.isfinite(th1 + L1 + P[0]):
             raise ReducedStepFailure(f"non-finite state after a step of {dt!r} s with Mz={Mz!r}")
         # the body-frame elasticity is linearized: its measured error grows with the deflection
         # ratio ε and with ω/Ω₁ (`validity`); beyond the validated range the step is refused
@@ -313,23 +350,19 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
                 f"{self.deflection_ratio(omega, Mz):.3g} (limit {self.deflection_limit:.3g}) or "
                 f"|ω| above {self.spin_fraction} of the first elastic frequency "
                 f"({self._Om[0]:.4g} rad/s), outside the validated range of the reduced model")
-        self._y = y2
-        self._s = ReducedState(st.t + dt, th1, L1, st.q, st.v, Mz, work,
-                               st.dissipated + d1 + d2 if self.beta else st.dissipated)
+        self._commit(self._t + dt, th1, L1, q, v, Mz, work, self._diss + dissipated, P)
         self.stats["steps"] += 1
 
-    def _torque_coefficients(self, y, Mz):
-        """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m]
-        (y the extended vector)."""
-        cxq, cyq, tqq, jqq = y[self._loads_at:self._loads_at + 4].tolist()
-        _, kx, ky = self._second_order(y[:self.m])
+    def _torque_coefficients(self, kx, ky, cxq, cyq, tqq, jqq, Mz):
+        """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m] from
+        qᵀK_x q, qᵀK_y q, c_x·q, c_y·q, t_q·q, j_q·q."""
         Sx, Sy = self._gx + cxq - 0.5 * kx, self._gy + cyq - 0.5 * ky
         if self.p.follower:
             return Mz, Sx, -Sy
         return 0.0, Sx + Mz * (1.0 - jqq), -Sy - Mz * tqq
 
-    def _dead_potential(self, th, y, Mz) -> float:
+    @staticmethod
+    def _dead_potential(th, P, Mz) -> float:
         """Potential of the fixed-direction drive traction, −Mz f_tᵀ R(θ)(X + Φq) [J]."""
-        tqq, jqq = y[self._loads_at + 2:self._loads_at + 4].tolist()
+        tqq, jqq = P[4], P[5]
         return -Mz * (math.sin(th) * (1.0 - jqq) + math.cos(th) * tqq)
-

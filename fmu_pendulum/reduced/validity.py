@@ -41,8 +41,8 @@ class TooSoftForReduced(ValueError):
 
 class ValidityRange:
     """The validated range of `model.ReducedPendulum` (module docstring); the model provides
-    `_u_pre`, `_defl_c`, `_defl_t`, `_Om`, `_s`, `omega`, `p`, `deflection_limit` and
-    `spin_fraction`."""
+    `_u_pre`, `_defl_c`, `_defl_t`, `_Om`, `_Mz` (the held torque), `omega`, `p`,
+    `deflection_limit` and `spin_fraction`."""
 
     def _check_static_deflection(self, ns: int):
         """static_deflection [m]: the largest nodal displacement of the linear static response to
@@ -67,7 +67,7 @@ class ValidityRange:
         deflection per unit load) / body length [-]: the size of the body-frame deformation this
         model linearizes, at the current ω [rad/s] and held torque [N m] by default."""
         om = self.omega if omega is None else omega
-        mz = self._s.Mz_last if Mz is None else Mz
+        mz = self._Mz if Mz is None else Mz
         return self.static_deflection_ratio + om * om * self._defl_c \
             + W_DRIVE * abs(mz) * self._defl_t
 
