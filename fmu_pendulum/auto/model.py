@@ -234,7 +234,9 @@ class AutoPendulum:
     def _peak_rate(self, Mz: float, H: float) -> float:
         m = self.models[self._active]
         om = m.omega
-        return max(abs(om), abs(om + float(m.rigid.alpha(m.theta, Mz)) * H))
+        alpha = m.rigid_alpha(Mz) if self._active == "reduced" else \
+            float(m.rigid.alpha(m.theta, Mz))
+        return max(abs(om), abs(om + alpha * H))
 
     def _to_full(self, reason: str):
         red, full = self.models["reduced"], self._model("full")

@@ -75,14 +75,18 @@ class Scratch:
     """Work arrays of one model's step for m elastic coordinates: every use overwrites them
     entirely, so they carry nothing from one step to the next (numpy's per-array overhead is most
     of a step's cost at this size)."""
-    __slots__ = ("ell", "ell_u", "z", "e", "t", "bx", "x", "u")
+    __slots__ = ("ell", "ell_u", "z", "zr", "zi", "e", "t", "bx", "bq", "X0", "X1", "X2",
+                 "x0", "u0", "x1", "u1", "x2", "u2")
 
     def __init__(self, m: int):
         self.ell = np.empty(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)
         self.ell_u = self.ell[6:]
-        self.z, self.e = np.empty(m, complex), np.empty(m, complex)
-        self.t, self.x, self.u = np.empty(m), np.empty(m), np.empty(m)
-        self.bx = np.empty(5 * m + 5)
+        self.z, self.e, self.t = np.empty(m, complex), np.empty(m, complex), np.empty(m)
+        self.zr, self.zi = self.z.real, self.z.imag
+        self.bx, self.bq = np.empty(5 * m + 5), np.empty(m + 5)
+        # [x; u] in the eigenbasis: entering, after the first and after the second half step
+        self.X0, self.X1, self.X2 = np.empty((2, m)), np.empty((2, m)), np.empty((2, m))
+        (self.x0, self.u0), (self.x1, self.u1), (self.x2, self.u2) = self.X0, self.X1, self.X2
 
 
 class StrangFlows:
@@ -96,31 +100,31 @@ class StrangFlows:
         kicks = [0.5 * drifts[0]] + [0.5 * (a + b) for a, b in zip(drifts[:-1], drifts[1:])]
         return kicks + [0.5 * drifts[-1]], drifts
 
-    def _strang(self, th, L, q, v, aq, Mz, dt):
-        """One step E(dt/2) ∘ R(dt) ∘ E(dt/2) from θ, L, q, q̇ with a·q = aq; returns
-        (θ, L, q, q̇, dissipated energy [J])."""
+    def _strang(self, th, L, qv, aq, Mz, dt):
+        """One step E(dt/2) ∘ R(dt) ∘ E(dt/2) from θ, L, [q; q̇] (2, m) with a·q = aq; returns
+        (θ, L, [q; q̇], dissipated energy [J]). Rows: Xᵀ = [q; q̇]ᵀ V is [x; u] = Vᵀ[q; q̇]."""
         tau = 0.5 * dt
         s, c = math.sin(th), math.cos(th)
         om = L / (self._I0 + 2.0 * aq)
         cell = self._bases.cell(th, s, c, om * om)
-        V, sc = cell.V, self._scratch
-        x, u, d1 = self._elastic(np.dot(q, V, out=sc.x), np.dot(v, V, out=sc.u), cell, s, c, om,
-                                 Mz, tau)
-        th, L, aq = self._rigid(th, L, x, u, cell, Mz, dt)
+        sc = self._scratch
+        np.dot(qv, cell.V, out=sc.X0)
+        d1 = self._elastic(sc.x0, sc.u0, cell, s, c, om, Mz, tau, sc.x1, sc.u1)
+        th, L, aq = self._rigid(th, L, sc.x1, sc.u1, cell, Mz, dt)
         s, c = math.sin(th), math.cos(th)
         om = L / (self._I0 + 2.0 * aq)
-        cell2 = self._bases.cell(th, s, c, om * om)
+        cell2, x, u = self._bases.cell(th, s, c, om * om), sc.x1, sc.u1
         if cell2 is not cell:       # into the other basis: x' = V₂ᵀ V x
-            V = cell2.V
-            x, u = np.dot(np.dot(cell.V, x), V), np.dot(np.dot(cell.V, u), V)
-        x, u, d2 = self._elastic(x, u, cell2, s, c, om, Mz, tau)
-        return th, L, np.dot(V, x), np.dot(V, u), d1 + d2
+            np.dot(np.dot(sc.X1, cell.V.T), cell2.V, out=sc.X0)
+            x, u = sc.x0, sc.u0
+        d2 = self._elastic(x, u, cell2, s, c, om, Mz, tau, sc.x2, sc.u2)
+        return th, L, np.dot(sc.X2, cell2.V.T), d1 + d2
 
-    def _elastic(self, x, u, cell, s, c, om, Mz, tau):
+    def _elastic(self, x, u, cell, s, c, om, Mz, tau, x1, u1):
         """E(τ): exact flow of q̈ + C q̇ + K(θ, ω) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇
         held, C the modal damping (`_damped_modes`, none when undamped), in the coordinates
-        x = Vᵀq, u = Vᵀq̇ of the cell's eigenbasis; returns the new x, u and the energy the
-        damping dissipated [J].
+        x = Vᵀq, u = Vᵀq̇ of the cell's eigenbasis; writes the new x, u into x1, u1, returns the
+        energy the damping dissipated [J].
 
         K = diag(Ω²) + ω²(K_G,c − I) + sin θ K_G,x + cos θ K_G,y is the stiffness with the
         centrifugal softening and the preload stiffening (stiffening.py) at the frozen θ and ω,
@@ -142,15 +146,18 @@ class StrangFlows:
                 f"this model")
         qs = lf[m:] / lam   # static deflection
         if cell.damping is not None:
-            x1, u1, dissipated = self._damped_modes(lam, cell.damping, x - qs, u, tau)
-            return x1 + qs, u1, dissipated
+            dq1, u1[:], dissipated = self._damped_modes(lam, cell.damping, x - qs, u, tau)
+            np.add(dq1, qs, out=x1)
+            return dissipated
         # undamped: (x − q_s) + i u/w turns by e^(−iwτ) (w² = λ), the exact oscillator flow
-        w, z, e = np.sqrt(lam), sc.z, sc.e
+        w, z, zr, zi, e = np.sqrt(lam), sc.z, sc.zr, sc.zi, sc.e
         np.exp(np.multiply(w, -1j * tau, out=e), out=e)
-        np.subtract(x, qs, out=z.real)
-        np.divide(u, w, out=z.imag)
+        np.subtract(x, qs, out=zr)
+        np.divide(u, w, out=zi)
         np.multiply(z, e, out=z)
-        return z.real + qs, z.imag * w, 0.0
+        np.add(zr, qs, out=x1)
+        np.multiply(zi, w, out=u1)
+        return 0.0
 
     @staticmethod
     def _damped_modes(lam, c, dq, vh, tau):
@@ -165,8 +172,8 @@ class StrangFlows:
         return q1, v1, dissipated
 
     def _rigid(self, th, L, x, u, cell, Mz, h):
-        """R(h): θ, L with q and p = q̇ − ωGq frozen; updates q̇ (u, in the coordinates of the cell's
-        basis) in place, returns θ, L and a·q.
+        """R(h): θ, L with q and p = q̇ − ωGq frozen; updates q̇ (u, in the coordinates of the
+        cell's basis) in place, returns θ, L and a·q.
 
         With Gq fixed: qᵀGq̇ = −(Gq)·q̇, J = I(q) − |Gq|², qᵀGp = −(Gq)·q̇ + ω₀|Gq|²."""
         m, sc = self.m, self._scratch

@@ -50,7 +50,7 @@ from ..body.operators import assemble
 from ..body.outputs import ElasticOutputs
 from ..params import PendulumParams
 from ..rigid import RigidProperties
-from ..stepping import SteppedModel, check_initial
+from ..stepping import SteppedModel, check_initial, check_inputs, check_positive, internal_steps
 from .bases import BasisCache
 from .flows import ReducedStepFailure, Scratch, StrangFlows
 from .stiffening import stretch_stiffness
@@ -137,6 +137,7 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         self.m = Phi.shape[1]
         self._Om2 = self.modes.omega2.copy()
         self._Om = np.sqrt(self._Om2)
+        self._Om1 = float(self._Om[0])
         MPhi = M @ Phi
         self._tip_q = ops.T_head[0] @ Phi          # tip deflection per modal coordinate [m]
         self._I0 = float(X @ (M @ X))
@@ -186,21 +187,22 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
     # ------------------------------------------------------------------ state
     def reset(self):
         """Back to the rigid initial state (θ0, ω0), undeformed, at t = 0."""
-        q = np.zeros(self.m)
-        self._commit(0.0, self.theta0, self.omega0 * self._I0, q, q.copy(), 0.0, 0.0, 0.0,
-                     self._products(q))
+        qv = np.zeros((2, self.m))
+        self._commit(0.0, self.theta0, self.omega0 * self._I0, qv, 0.0, 0.0, 0.0,
+                     self._products(qv[0]))
 
-    def _commit(self, t, th, L, q, v, Mz, work, dissipated, P):
-        """Make (t, θ, L, q, q̇, Mz, work, dissipated) the state; P = `_products(q)`. The arrays
-        are never written into afterwards (a step makes new ones)."""
-        self._t, self._th, self._L, self._q, self._v = t, th, L, q, v
+    def _commit(self, t, th, L, qv, Mz, work, dissipated, P):
+        """Make (t, θ, L, [q; q̇] (2, m), Mz, work, dissipated) the state; P = `_products(q)`.
+        The array is never written into afterwards (a step makes a new one)."""
+        self._t, self._th, self._L, self._qv = t, th, L, qv
+        self._q, self._v = qv[0], qv[1]
         self._Mz, self._work, self._diss, self._P = Mz, work, dissipated, P
         self._om = L / self._inertia_of(P)
 
     def _products(self, q) -> tuple:
         """(qᵀ(I − K_c)q, a·q, c_x·q, c_y·q, t_q·q, j_q·q): what ω, the drive's work and the next
         step need of q, a pure function of the state."""
-        Bq = np.dot(self._Bm, q)
+        Bq = np.dot(self._Bm, q, out=self._scratch.bq)
         return (float(np.dot(Bq[: self.m], q)), *Bq[self.m:].tolist())
 
     def _inertia_of(self, P) -> float:
@@ -216,10 +218,10 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         """Restore a state of `get_state` (ValueError if it has another number of elastic coordinates)."""
         if np.shape(state.q) != (self.m,) or np.shape(state.v) != (self.m,):
             raise ValueError(f"state does not belong to this model ({self.m} elastic coordinates)")
-        q, v = np.array(state.q, dtype=float), np.array(state.v, dtype=float)
-        self._commit(float(state.t), float(state.theta), float(state.L), q, v,
+        qv = np.array([state.q, state.v], dtype=float)
+        self._commit(float(state.t), float(state.theta), float(state.L), qv,
                      float(state.Mz_last), float(state.work), float(state.dissipated),
-                     self._products(q))
+                     self._products(qv[0]))
 
     def _set_time(self, t: float):
         self._t = t
@@ -306,11 +308,23 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         return self._bases.exact(theta, omega * omega).LF[: self.m, 0].copy()
 
     # ------------------------------------------------------------------ stepping
+    def advance(self, Mz: float, H: float, dt_max: float):
+        """`SteppedModel.advance`: equal internal steps by the rule of `stepping.internal_steps`
+        (with `rigid_alpha`), landing on t + H; atomic."""
+        Mz, H = check_inputs(Mz, H)
+        dt_max = check_positive("dt_max", dt_max)
+        n = internal_steps(H, dt_max, self._om, self.rigid_alpha(Mz), self.dtheta_max, Mz)
+        self._atomic(Mz, H / n, n, self._t + H)
+
+    def rigid_alpha(self, Mz: float) -> float:
+        """`rigid.RigidProperties.alpha` at the current θ [rad/s²], in floats."""
+        r = self.rigid
+        return (Mz - r.mass * r.g * r.l_com * math.sin(self._th)) / r.inertia
+
     def checkpoint(self) -> tuple:
         """The state without copies, for `restore` (a step replaces the state's arrays and never
         writes into them): what `get_state` is, cheaper, for a caller that only rolls back."""
-        return (self._t, self._th, self._L, self._q, self._v, self._Mz, self._work, self._diss,
-                self._P)
+        return self._t, self._th, self._L, self._qv, self._Mz, self._work, self._diss, self._P
 
     def restore(self, checkpoint: tuple):
         """Back to the state of a `checkpoint` of this model."""
@@ -330,8 +344,8 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
     def _step(self, Mz: float, dt: float):
         """One Strang step of dt [s] with the torque Mz [N m] held (module docstring)."""
         th0, P0 = self._th, self._P
-        th1, L1, q, v, dissipated = self._strang(th0, self._L, self._q, self._v, P0[1], Mz, dt)
-        P = self._products(q)
+        th1, L1, qv, dissipated = self._strang(th0, self._L, self._qv, P0[1], Mz, dt)
+        P = self._products(qv[0])
         work = self._work
         if Mz != 0.0:
             if self.p.follower:  # the drive turns with the frame and the modes' t_q·q
@@ -350,7 +364,7 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
                 f"{self.deflection_ratio(omega, Mz):.3g} (limit {self.deflection_limit:.3g}) or "
                 f"|ω| above {self.spin_fraction} of the first elastic frequency "
                 f"({self._Om[0]:.4g} rad/s), outside the validated range of the reduced model")
-        self._commit(self._t + dt, th1, L1, q, v, Mz, work, self._diss + dissipated, P)
+        self._commit(self._t + dt, th1, L1, qv, Mz, work, self._diss + dissipated, P)
         self.stats["steps"] += 1
 
     def _torque_coefficients(self, kx, ky, cxq, cyq, tqq, jqq, Mz):

@@ -41,7 +41,8 @@ class TooSoftForReduced(ValueError):
 
 class ValidityRange:
     """The validated range of `model.ReducedPendulum` (module docstring); the model provides
-    `_u_pre`, `_defl_c`, `_defl_t`, `_Om`, `_Mz` (the held torque), `omega`, `p`,
+    `_u_pre`, `_defl_c`, `_defl_t`, `_Om`, `_Om1` (Ω₁ as a float), `_Mz` (the held torque),
+    `omega`, `p`,
     `deflection_limit` and `spin_fraction`."""
 
     def _check_static_deflection(self, ns: int):
@@ -82,5 +83,8 @@ class ValidityRange:
         """1 − ε/deflection_limit and 1 − |ω|/spin_limit, the smaller: > 0 inside the validated
         range, 0 at its edge (where the step is refused)."""
         om = self.omega if omega is None else omega
-        return min(1.0 - self.deflection_ratio(om, Mz) / self.deflection_limit,
-                   1.0 - abs(om) / (self.spin_fraction * self._Om[0]))
+        mz = self._Mz if Mz is None else Mz
+        eps = self.static_deflection_ratio + om * om * self._defl_c \
+            + W_DRIVE * abs(mz) * self._defl_t       # deflection_ratio, inline (once per step)
+        return min(1.0 - eps / self.deflection_limit,
+                   1.0 - abs(om) / (self.spin_fraction * self._Om1))
