@@ -51,8 +51,8 @@ class EigenCell:
 
     Attributes
     ----------
-    V : ndarray, shape (m, m)
-        Orthonormal eigenbasis, columns sorted by eigenvalue.
+    V, VT : ndarray, shape (m, m)
+        Orthonormal eigenbasis, columns sorted by eigenvalue, and its transpose (contiguous).
     LF : ndarray, shape (2m, 6 + m)
         λ̃ (first m rows) and the modal force Vᵀ(F + 2ωGq̇) (last m rows) as linear maps of
         (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u) (`model`: F = Fm (sin θ, cos θ, Mz_c, Mz_s, ω²);
@@ -73,6 +73,7 @@ class EigenCell:
         smallest gap at the reference point; None for an exact cell (used at its point only).
     """
     V: np.ndarray
+    VT: np.ndarray
     LF: np.ndarray
     G: np.ndarray
     B: np.ndarray
@@ -168,7 +169,7 @@ class BasisCache:
         B[:m], B[m:2 * m], B[2 * m:4 * m] = P[4], self._eye - P[1], P[2:4].reshape(2 * m, m)
         B[4 * m:5 * m], B[5 * m:] = P[4].T @ P[4], self._lin @ V
         damping = self._beta * dia[0] if self._beta else None
-        return EigenCell(V, LF, P[4], B, damping, (om2, s, c), bound)
+        return EigenCell(V, np.ascontiguousarray(V.T), LF, P[4], B, damping, (om2, s, c), bound)
 
     def exact(self, th: float, om2: float) -> EigenCell:
         """The cell of the exact eigenbasis of K(θ, ω²) (not cached)."""

@@ -72,18 +72,22 @@ def damped_propagators(lam: np.ndarray, c: np.ndarray, tau: float):
 
 
 class Scratch:
-    """Work arrays of one model's step for m elastic coordinates: every use overwrites them
-    entirely, so they carry nothing from one step to the next (numpy's per-array overhead is most
-    of a step's cost at this size)."""
-    __slots__ = ("ell", "ell_u", "z", "zr", "zi", "e", "t", "bx", "bq", "X0", "X1", "X2",
-                 "x0", "u0", "x1", "u1", "x2", "u2")
+    """Work arrays of one model's step for m elastic coordinates, with the views the step reads:
+    every use overwrites them entirely, so they carry nothing from one step to the next (numpy's
+    per-array overhead is most of a step's cost at this size)."""
 
     def __init__(self, m: int):
         self.ell = np.empty(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)
         self.ell_u = self.ell[6:]
-        self.z, self.e, self.t = np.empty(m, complex), np.empty(m, complex), np.empty(m)
+        self.lf = np.empty(2 * m)       # [λ̃; modal force]
+        self.lam, self.force = self.lf[:m], self.lf[m:]
+        self.qs, self.w, self.t = np.empty(m), np.empty(m), np.empty(m)
+        self.z, self.e = np.empty(m, complex), np.empty(m, complex)
         self.zr, self.zi = self.z.real, self.z.imag
-        self.bx, self.bq = np.empty(5 * m + 5), np.empty(m + 5)
+        self.bx = np.empty(5 * m + 5)   # `bases.EigenCell.B` x: Gx, quadratic forms, lin
+        self.gx, self.blin = self.bx[:m], self.bx[5 * m:]
+        self.bquad = self.bx[m:5 * m].reshape(4, m)
+        self.bq, self.quad = np.empty(m + 5), np.empty(4)
         # [x; u] in the eigenbasis: entering, after the first and after the second half step
         self.X0, self.X1, self.X2 = np.empty((2, m)), np.empty((2, m)), np.empty((2, m))
         (self.x0, self.u0), (self.x1, self.u1), (self.x2, self.u2) = self.X0, self.X1, self.X2
@@ -118,7 +122,7 @@ class StrangFlows:
             np.dot(np.dot(sc.X1, cell.V.T), cell2.V, out=sc.X0)
             x, u = sc.x0, sc.u0
         d2 = self._elastic(x, u, cell2, s, c, om, Mz, tau, sc.x2, sc.u2)
-        return th, L, np.dot(sc.X2, cell2.V.T), d1 + d2
+        return th, L, np.dot(sc.X2, cell2.VT, out=np.empty_like(qv)), d1 + d2
 
     def _elastic(self, x, u, cell, s, c, om, Mz, tau, x1, u1):
         """E(τ): exact flow of q̈ + C q̇ + K(θ, ω) q = f over τ with θ, L frozen, f = Fm z + 2ω G q̇
@@ -132,25 +136,25 @@ class StrangFlows:
         explicit (a held stiffness δ amplifies by 1 + δ/Ω²·(1 − cos Ωτ) per half step: measured
         unstable on very_soft). The frame rate is needed to first order in q:
         ω = L/(I₀ + 2aᵀq) (with L/I₀ the tip error on very_soft grows from 11 to 13 %)."""
-        m, sc = self.m, self._scratch
+        sc = self._scratch
         # [λ̃; Vᵀ(F + 2ωGq̇)] in one product (`bases.EigenCell.LF`)
         sc.ell[:6] = (1.0, om * om, s, c, Mz, 0.0) if self.p.follower else \
             (1.0, om * om, s, c, Mz * c, Mz * s)
         np.multiply(u, 2.0 * om, out=sc.ell_u)
-        lf = np.dot(cell.LF, sc.ell)
-        lam = lf[:m]
+        np.dot(cell.LF, sc.ell, out=sc.lf)
+        lam = sc.lam
         if not lam[0] > 0.0:
             raise ReducedStepFailure(
                 f"the pre-stressed body lost its stiffness (lowest eigenvalue {lam[0]:.4g} rad²/s² "
                 f"at ω² = {om * om:.4g} rad²/s², θ = {math.atan2(s, c):.4g} rad): buckling, beyond "
                 f"this model")
-        qs = lf[m:] / lam   # static deflection
+        qs = np.divide(sc.force, lam, out=sc.qs)   # static deflection
         if cell.damping is not None:
             dq1, u1[:], dissipated = self._damped_modes(lam, cell.damping, x - qs, u, tau)
             np.add(dq1, qs, out=x1)
             return dissipated
         # undamped: (x − q_s) + i u/w turns by e^(−iwτ) (w² = λ), the exact oscillator flow
-        w, z, zr, zi, e = np.sqrt(lam), sc.z, sc.zr, sc.zi, sc.e
+        w, z, zr, zi, e = np.sqrt(lam, out=sc.w), sc.z, sc.zr, sc.zi, sc.e
         np.exp(np.multiply(w, -1j * tau, out=e), out=e)
         np.subtract(x, qs, out=zr)
         np.divide(u, w, out=zi)
@@ -176,11 +180,11 @@ class StrangFlows:
         cell's basis) in place, returns θ, L and a·q.
 
         With Gq fixed: qᵀGq̇ = −(Gq)·q̇, J = I(q) − |Gq|², qᵀGp = −(Gq)·q̇ + ω₀|Gq|²."""
-        m, sc = self.m, self._scratch
-        Bx = np.dot(cell.B, x, out=sc.bx)
-        gx = Bx[:m]
-        qIq, kx, ky, gg = np.dot(Bx[m:5 * m].reshape(4, m), x).tolist()
-        aq, cxq, cyq, tqq, jqq = Bx[5 * m:].tolist()
+        sc = self._scratch
+        np.dot(cell.B, x, out=sc.bx)
+        gx = sc.gx
+        qIq, kx, ky, gg = np.dot(sc.bquad, x, out=sc.quad).tolist()
+        aq, cxq, cyq, tqq, jqq = sc.blin.tolist()
         gv = float(np.dot(gx, u))
         Iq = self._I0 + 2.0 * aq + qIq
         om0 = (L + gv) / Iq

@@ -304,7 +304,8 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         return self._frame_rate(self._L, self._q, self._v)
 
     def pre_stressed_eigenvalues(self, theta: float, omega: float) -> np.ndarray:
-        """The eigenvalues of the pre-stressed modal stiffness K(θ, ω²) (`bases`), ascending [1/s²]."""
+        """The eigenvalues of the pre-stressed modal stiffness K(θ, ω²) (`bases`), ascending
+        [1/s²]."""
         return self._bases.exact(theta, omega * omega).LF[: self.m, 0].copy()
 
     # ------------------------------------------------------------------ stepping
