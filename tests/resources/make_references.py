@@ -77,13 +77,15 @@ TOLERANCES: dict[str, dict[str, dict]] = {
         "energy": _tol(2e-8, "1.38e-10 J", "1.9e-10", "4.5e-8", "2.1e-3", "1.9e-3"),
         "sigma_vm_max": _tol(25.0, "0.201 Pa (of 3.6e6)", "0.28", "1.7e3", "2.0e3", "1.9e3"),
     },
-    "reduced": {  # sigma_vm_max carries the undamped modal vibration: phase-sensitive
+    # sigma_vm_max carries the undamped modal vibration: phase-sensitive. Re-measured 2026-12-18
+    # on the step in shared eigenbases (reduced/bases.py)
+    "reduced": {
         "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
-        "theta": _tol(2e-13, "2.0e-15 rad", "1.9e-15", "4.6e-8", "7.2e-4", "2.2e-3"),
-        "omega": _tol(2e-12, "1.2e-14 rad/s", "1.2e-14", "2.3e-6", "4.7e-3", "1.6e-2"),
-        "alpha": _tol(3e-11, "6.8e-14 rad/s2", "4.7e-13", "1.3e-4", "3.9e-2", "1.1e-1"),
-        "energy": _tol(9e-12, "3.6e-15 J", "1.8e-13", "5.0e-5", "2.1e-3", "1.9e-3"),
-        "sigma_vm_max": _tol(5.0, "7.8e-3 Pa (of 4.8e6)", "0.098", "3.3e6", "4.0e6", "1.4e3"),
+        "theta": _tol(4e-13, "3.9e-15 rad", "2.6e-15", "4.6e-8", "7.2e-4", "2.2e-3"),
+        "omega": _tol(3e-12, "2.5e-14 rad/s", "1.7e-14", "2.3e-6", "4.7e-3", "1.6e-2"),
+        "alpha": _tol(2e-11, "1.0e-13 rad/s2", "3.1e-13", "1.3e-4", "3.9e-2", "1.1e-1"),
+        "energy": _tol(2e-11, "7.8e-15 J", "2.7e-13", "5.0e-5", "2.1e-3", "1.9e-3"),
+        "sigma_vm_max": _tol(6.0, "4.8e-3 Pa (of 1.2e7)", "0.11", "3.3e6", "4.0e6", "1.4e3"),
     },
     "rigid": {  # E does not enter the rigid ODE: only rho and g can be caught
         "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
