@@ -81,12 +81,11 @@ sys.path.insert(0, sys.argv[3])
 from fmu_pendulum.fidelity import DEFAULT_DT_MAX, make_model
 from fmu_pendulum.params import PendulumParams
 T, repeats = float(sys.argv[1]), int(sys.argv[2])
-models = {f: make_model(f, PendulumParams()) for f in ("reduced", "auto")}
-best = {}
+best, bases = {}, []
 for r in range(repeats):            # the configurations interleaved: the load drifts
     for H in (0.001, 0.01):
-        for fid, m in models.items():
-            m.reset()
+        for fid in ("reduced", "auto"):
+            m = make_model(fid, PendulumParams())     # new: its eigenbases computed anew
             n = int(round(T / H))
             w0, c0 = time.perf_counter(), time.process_time()
             for k in range(n):
@@ -96,8 +95,9 @@ for r in range(repeats):            # the configurations interleaved: the load d
             key = f"{fid} {H!r}"
             if key not in best or run["cpu"] < best[key]["cpu"]:
                 best[key] = run
-red = models["reduced"]
-best["bases"] = red._bases.builds
+            if fid == "reduced" and H == 0.001:
+                bases.append(m._bases.builds)
+best["bases"] = max(bases)
 print("@@" + json.dumps(best))
 """
 
@@ -189,9 +189,9 @@ def report(res: dict, T: float) -> str:
     for (fid, H), r in res["model"].items():
         n = T / H
         lines.append(f"| {fid} | {H:g} | {us * r['cpu'] / n:.1f} | {us * r['wall'] / n:.1f} |")
-    lines += ["", f"Eigenbases the reduced model computed over all its runs: {res['bases']} "
+    lines += ["", f"Eigenbases the reduced model computes in a run at H = 1 ms: {res['bases']} "
               f"(one at construction, then one per grid cell visited; the exact basis of every "
-              f"half step would be {2 * round(T / 0.001)} per run at 1 ms)."]
+              f"half step would be {2 * round(T / 0.001)})."]
     lines += ["", "## Parts of one internal step (H = 1 ms, reduced, timed alone)", "",
               "| part | CPU µs |", "|---|---|"]
     lines += [f"| {k} | {us * v:.2f} |" for k, v in res["parts"].items()]

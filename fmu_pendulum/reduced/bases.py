@@ -92,13 +92,6 @@ class EigenCell:
                 k * ny + 2.0 * tolerance * dy, tolerance * gap - k * r)
 
 
-def _offdiag_norm(A: np.ndarray) -> float:
-    """‖A − diag(A)‖_F."""
-    off = A.copy()
-    np.fill_diagonal(off, 0.0)
-    return float(np.linalg.norm(off))
-
-
 class BasisCache:
     """The eigenbases of K(θ, ω²) of one reduced model (module docstring).
 
@@ -128,6 +121,7 @@ class BasisCache:
         self._K = np.stack([np.diag(Om2), Kc - np.eye(m), Kx, Ky]).reshape(4, m * m)
         self._Fm = Fm[:, [4, 0, 1, 2, 3]]     # per (ω², sin θ, cos θ, Mz_c, Mz_s): ℓ's order
         self._lin, self._beta, self._eye = lin, beta, np.eye(m)
+        self._off = 1.0 - self._eye           # zeroes a diagonal
         self.tolerance = tolerance
         self._cells: dict = {}
         self.builds = 0       # eigenbases computed (a work counter)
@@ -162,14 +156,21 @@ class BasisCache:
         else:
             LF[:m, :4] = dia.T
             LF[:m, 1] -= 1.0
-            bound = (_offdiag_norm(V.T @ K @ V), _offdiag_norm(P[1]), _offdiag_norm(P[2]),
-                     _offdiag_norm(P[3]), float(np.ptp(dia[1])), float(np.ptp(dia[2])),
-                     float(np.ptp(dia[3])), float(np.min(np.diff(lam))) if m > 1 else math.inf)
+            bound = self._bound(V, K, P, dia, lam)
         B = np.empty((5 * m + 5, m))
         B[:m], B[m:2 * m], B[2 * m:4 * m] = P[4], self._eye - P[1], P[2:4].reshape(2 * m, m)
         B[4 * m:5 * m], B[5 * m:] = P[4].T @ P[4], self._lin @ V
         damping = self._beta * dia[0] if self._beta else None
         return EigenCell(V, np.ascontiguousarray(V.T), LF, P[4], B, damping, (om2, s, c), bound)
+
+    def _bound(self, V, K, P, dia, lam) -> tuple:
+        """`EigenCell.bound` of a grid cell: the off-diagonal Frobenius norms of VᵀKV (the
+        eigensolver's residual) and of K_c, K_x, K_y in the basis, the spreads of their
+        diagonals, the smallest gap of the eigenvalues."""
+        off = np.concatenate([(V.T @ K @ V)[None], P[1:4]]) * self._off
+        norms = np.sqrt(np.einsum("kij,kij->k", off, off))
+        gap = float(np.min(np.diff(lam))) if self.m > 1 else math.inf
+        return (*norms.tolist(), *np.ptp(dia[1:4], axis=1).tolist(), gap)
 
     def exact(self, th: float, om2: float) -> EigenCell:
         """The cell of the exact eigenbasis of K(θ, ω²) (not cached)."""
