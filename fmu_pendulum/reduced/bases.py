@@ -20,8 +20,9 @@ eigenvectors at an angle of at most b/(δ − 2b) (Davis–Kahan sin Θ). A cell
 
     b ≤ TOLERANCE (δ − 2b):
 
-the modal response is then off by at most a relative TOLERANCE·δ/λ₁ (an amplitude error that does
-not grow: the neglected E couples modes off resonance) and the frequencies by a relative
+the modal response is then off by at most a relative TOLERANCE·max(1, δ/λ₁) (the static
+deflection by b/λ₁, the vibration by the eigenvectors' angle: an amplitude error that does not
+grow, the neglected E couples modes off resonance) and the frequencies by a relative
 TOLERANCE²·δ/λ₁ (a phase drift). Elsewhere the exact eigenbasis of K(θ, ω²) is computed for that
 half step. The grid is sized from the norms at θ = 0, ω = 0 so that the bound holds across a cell
 with a margin; on a body whose cells would be smaller than 2π/MAX_ANGLE_CELLS (soft bodies: the

@@ -26,7 +26,8 @@ Time step (one of size h, torque held; `flows`): Strang splitting E(h/2) ∘ R(h
      times the sub-step stays below a bound) -- exact when the torque is constant;
   E: q, q̇ with θ, L frozen: the oscillators q̈ + K(θ, ω) q = f with the pre-stressed stiffness
      K = diag(Ω²) − ω² I + ω² D_c + sin θ D_x + cos θ D_y (centrifugal softening and the preload
-     stiffening of `stiffening`) diagonalized (eigh, m × m) and propagated exactly
+     stiffening of `stiffening`) diagonalized (the eigenbasis of a cell of a (θ, ω²) grid, the
+     coupling it leaves out bounded at every half step, `bases`) and propagated exactly
      with the force f (slow loads, Coriolis) held over the half step, so no mode is amplified
      or phase-distorted at any Ω h and a constant load gives the exact static deflection.
 
