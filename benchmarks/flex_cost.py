@@ -10,6 +10,8 @@
 Scenes (pendulum_lab.scenes, group flexible): the steel default and the flexible bodies of issue 10, each
 released from θ0 = π/2 under gravity, a torque-driven variant (±2 N m square wave at 1 Hz from
 rest) and a closed-loop hold at π/2 (gravity feed-forward + PD, `hold_law`); all at H = 0.01 s.
+The damped variants (``<body>_damped...``) are not here: benchmarks/damped_cost.py measures
+them against references that are stable on a damped body.
 Per scene, in fresh subprocesses of one invocation:
 
 * the full model at the FMU's defaults (scheme auto, dt_max 0.04, the default mesh of the body):
@@ -148,9 +150,13 @@ def worker(c: dict) -> dict:
             "source_hash": source_hash(), **extra}
 
 
+def undamped_scenes() -> list[str]:
+    return [n for n, sc in FLEXIBLE.items() if not sc.params.get("damping_ratio", 0.0)]
+
+
 def configurations(quick: bool, only: str | None, references: str | None = None,
                    references_only: bool = False):
-    names = list(FLEXIBLE)
+    names = undamped_scenes()
     if quick:
         names = ["steel", "soft", "slender_2mm"]
     if only:
@@ -198,7 +204,7 @@ def choice(results, failed):
     """Per scene with a reference: θ error and cost of full (default), reduced, rigid and auto;
     the cheapest fidelity within THETA_TOL, and auto's cost over it."""
     rows = []
-    scenes = sorted({s for s, k in results if k == "reference"}, key=list(FLEXIBLE).index)
+    scenes = sorted({s for s, k in results if k == "reference"}, key=undamped_scenes().index)
     why = {(f["scene"], f["kind"]): f["failure"] for f in failed}
     for scene in scenes:
         ref = np.array(results[(scene, "reference")]["theta"])
