@@ -429,3 +429,34 @@ def run_worker(script: Path, config: dict, timeout: float = 3600.0) -> dict:
     if proc.returncode != 0 or not lines:
         raise RuntimeError(f"worker failed for {config}:\n{proc.stderr[-3000:]}")
     return json.loads(lines[-1])
+
+
+# The start of a timing script run in a fresh process (argv: fmu, fidelity, gravity 0/1, H [s],
+# simulated T [s], repeats): extracts the FMU and defines instance(r); the benchmark appends the
+# loop that times it.
+FMU_LOOP_HEAD = """
+import json, math, sys, time
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu_path, fidelity, gravity, H, T, repeats = sys.argv[1:7]
+gravity, H, T, repeats = gravity == "1", float(H), float(T), int(repeats)
+md = read_model_description(fmu_path)
+d = extract(fmu_path)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+n = int(round(T / H))
+best = None
+
+
+def instance(r):
+    # a new instance in initialization mode, fidelity and gravity set
+    f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="FEMPendulum",
+                  instanceName=f"bench{r}")
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.setString([vr["fidelity"]], [fidelity])
+    f.setBoolean([vr["gravity"]], [gravity])
+    return f
+
+
+"""

@@ -29,7 +29,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
-from common import RESULTS, parse, result_header, seal, write_csv  # noqa: E402
+from common import FMU_LOOP_HEAD, RESULTS, parse, result_header, seal, write_csv  # noqa: E402
 
 OUTPUTS = ("fmu_cost.csv",)
 
@@ -42,25 +42,9 @@ CONFIGS = {
     "full, gravity on": ("full", True, 0.01, 0.2),
 }
 
-FMU_LOOP = """
-import json, math, sys, time
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-fmu_path, fidelity, gravity, H, T, repeats = sys.argv[1:7]
-gravity, H, T, repeats = gravity == "1", float(H), float(T), int(repeats)
-md = read_model_description(fmu_path)
-d = extract(fmu_path)
-vr = {v.name: v.valueReference for v in md.modelVariables}
-n = int(round(T / H))
-best = None
+FMU_LOOP = FMU_LOOP_HEAD + """
 for r in range(repeats):
-    f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="FEMPendulum",
-                  instanceName=f"bench{r}")
-    f.instantiate()
-    f.setupExperiment(startTime=0.0)
-    f.enterInitializationMode()
-    f.setString([vr["fidelity"]], [fidelity])
-    f.setBoolean([vr["gravity"]], [gravity])
+    f = instance(r)
     t0 = time.perf_counter()
     f.exitInitializationMode()
     t_init = time.perf_counter() - t0

@@ -1,13 +1,12 @@
 """Reduced model against the full nonlinear FEM and the rigid ODE on the benchmark scenes.
 
 Both models share one maxh=0.06 mesh: the comparison is model against model on identical
-operators, which the mesh size does not change (benchmarks/reduced_vs_full.py repeats it on the
-default mesh). Horizons are 0.5 s to keep the full runs short. Measured 2026-12-15 (maxh 0.06,
-full with suzuki4, dt 0.01): max |θ_red − θ_full| 4.1e-8 (sine_gravity), 1.9e-7 (swing), 1.3e-9
-(torque), 3.6e-8 rad (torque_gravity); max |ω_red − ω_full|
-4.3e-7, 1.8e-6, 1.2e-8, 4.0e-7 rad/s; the reduced model's departure from the rigid ODE is 0.74 …
-0.98 of the full model's. Deterministic: bounds 2x per scene (were 1e-6 rad and 1e-5 rad/s for
-all; the issue asks 1e-5 rad), the lower ratio 0.5 (was 0.3).
+operators, which the mesh size does not change. Horizons are 0.5 s to keep the full runs short.
+Measured (maxh 0.06, full with suzuki4, dt 0.01): max |θ_red − θ_full| 4.1e-8 (sine_gravity),
+1.9e-7 (swing), 1.3e-9 (torque), 3.6e-8 rad (torque_gravity); max |ω_red − ω_full| 4.3e-7,
+1.8e-6, 1.2e-8, 4.0e-7 rad/s; the reduced model's departure from the rigid ODE is 0.74 … 0.98 of
+the full model's. Deterministic, so the bounds are 2x the measured value per scene, and the
+lower ratio 0.5.
 """
 
 THETA_BOUND = {"sine_gravity": 8e-8, "swing": 3.8e-7, "torque": 2.6e-9, "torque_gravity": 7.2e-8}
