@@ -223,7 +223,8 @@ class AutoPendulum:
         """Advance by H [s] with the model the motion needs (module docstring); atomic."""
         Mz, H = check_inputs(Mz, H)
         check_positive("dt_max", dt_max)
-        active, calm, n_events = self._active, self._calm_since, len(self.events)
+        active, calm, offset = self._active, self._calm_since, self._offset
+        n_events = len(self.events)
         # the reduced model rolls back without copies (`ReducedPendulum.checkpoint`); a step that
         # starts on another model, through its state copy
         start = self.models["reduced"].checkpoint() if active == "reduced" else self.get_state()
@@ -232,7 +233,7 @@ class AutoPendulum:
         except BaseException:
             if active == "reduced":
                 self.models["reduced"].restore(start)
-                self._active, self._calm_since = active, calm
+                self._active, self._calm_since, self._offset = active, calm, offset
             else:
                 self.set_state(start)
             del self.events[n_events:]
