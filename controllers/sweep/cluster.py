@@ -3,6 +3,7 @@ the worker plugins (the shipped FMU, Ctrl-C) and the checks that the workers run
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import uuid
 from pathlib import Path
@@ -71,9 +72,12 @@ def local_cluster(n_workers: int):
     # spawned workers inherit this process's environment, where an earlier default Nanny in
     # this process has put the variable (Nanny.start does os.environ.update)
     os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    # silence_logs CRITICAL: a worker whose scheduler closes first (Ctrl-C, or the end of a
+    # sweep on a loaded machine) logs its failed heartbeat as an ERROR with a traceback; a run's
+    # own failure is reported in its row, not through distributed's log
     with dask.config.set({NANNY_MALLOC_TRIM: None, **QUIET_WORKERS}):  # read by each Nanny
         return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                            dashboard_address=None, env=env, silence_logs=40,
+                            dashboard_address=None, env=env, silence_logs=logging.CRITICAL,
                             preload=list(PRELOAD), config=QUIET_WORKERS)
 
 
