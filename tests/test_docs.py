@@ -202,6 +202,9 @@ def quick_variant(command: str) -> list[str] | None:
     if words[:2] == ["pythonfmu", "deploy"]:
         return ["pythonfmu", "deploy", "--help"]
     assert words[0] == "python", command
+    if words[1:3] == ["-m", "benchmarks"]:  # the listing; a benchmark's own --help (runs are long)
+        named = [w for w in words[3:] if not w.startswith("-")]
+        return [sys.executable, "-m", "benchmarks", *named[:1], *(["--help"] if named else [])]
     if words[1] == "-m":  # the module's own parser must accept the arguments as written
         module, args = words[2], words[3:]
         return [sys.executable, "-c", "import importlib\n"
