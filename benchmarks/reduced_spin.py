@@ -65,6 +65,9 @@ def trajectory(m, t_end: float, dt_max: float, omega1: float):
         except StepFailure as e:
             failure = f"{e.kind} at t = {m.t:.2f}: {str(e)[:90]}"
             break
+        except (ArithmeticError, ValueError) as e:  # the unguarded model far beyond its range
+            failure = f"{type(e).__name__} at t = {m.t:.2f}: {str(e)[:90]}"
+            break
         th.append(m.theta)
         tip.append(m.tip_deflection())
         spin = max(spin, abs(m.omega) / omega1)
