@@ -39,6 +39,7 @@ import shlex
 import struct
 import subprocess
 import sys
+import textwrap
 import zlib
 from pathlib import Path
 
@@ -460,3 +461,15 @@ def instance(r):
 
 
 """
+
+
+def run_script(script: str, args: list[str], cwd: str) -> dict:
+    """Run `script` (Python source) in a fresh interpreter with `args` in `cwd`; its result is
+    the JSON of its last stdout line that starts with "@@"."""
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(script), *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=1800)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@")]
+    if not lines or proc.returncode != 0:
+        raise RuntimeError(f"benchmark process failed (rc {proc.returncode}):\n"
+                           f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
+    return json.loads(lines[-1][2:])

@@ -19,17 +19,14 @@ Default mesh (maxh 0.03, what the FMU starts with); full only at H = 0.01 over 0
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 import tempfile
-import textwrap
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
-from common import FMU_LOOP_HEAD, RESULTS, parse, result_header, seal, write_csv  # noqa: E402
+from common import FMU_LOOP_HEAD, RESULTS, run_script, parse, result_header, seal, write_csv  # noqa: E402
 
 OUTPUTS = ("fmu_cost.csv",)
 
@@ -97,16 +94,6 @@ print("@@" + json.dumps(best))
 """
 
 
-def _run(script: str, args: list[str], cwd: str) -> dict:
-    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(script), *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=1800)
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@")]
-    if not lines or proc.returncode != 0:
-        raise RuntimeError(f"benchmark process failed (rc {proc.returncode}):\n"
-                           f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
-    return json.loads(lines[-1][2:])
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="0.5 s simulated, 1 repeat")
@@ -124,8 +111,8 @@ def main(argv=None):
             if args.quick:
                 T = min(T, 0.5 if fidelity != "full" else 0.05)
             common = [fidelity, "1" if gravity else "0", repr(H), repr(T), str(repeats)]
-            r = _run(FMU_LOOP, [fmu, *common], tmp)
-            m = _run(MODEL_LOOP, ["-", *common, str(HERE.parent)], tmp)
+            r = run_script(FMU_LOOP, [fmu, *common], tmp)
+            m = run_script(MODEL_LOOP, ["-", *common, str(HERE.parent)], tmp)
             n = round(T / H)
             row = dict(case=name, fidelity=fidelity, gravity=gravity, H_s=H, sim_time_s=T,
                        steps=n, fmu_wall_per_sim_s=r["wall"] / T,

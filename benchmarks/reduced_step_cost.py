@@ -24,17 +24,14 @@ model and its eigenbases anew).
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 import tempfile
-import textwrap
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
-from common import FMU_LOOP_HEAD, RESULTS, parse, result_header, seal, write_md  # noqa: E402
+from common import FMU_LOOP_HEAD, RESULTS, run_script, parse, result_header, seal, write_md  # noqa: E402
 
 OUTPUTS = ("reduced_step_cost.md",)
 TARGET = 0.05        # s wall per simulated second at H = 1 ms through fmpy (issue 23)
@@ -126,16 +123,6 @@ print("@@" + json.dumps(out))
 """
 
 
-def _run(script: str, args: list[str], cwd: str) -> dict:
-    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(script), *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=1800)
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@")]
-    if not lines or proc.returncode != 0:
-        raise RuntimeError(f"benchmark process failed (rc {proc.returncode}):\n"
-                           f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
-    return json.loads(lines[-1][2:])
-
-
 def measure(T: float, repeats: int) -> dict:
     """Every measurement of the module docstring: {"model": ..., "fmu": ..., "parts": ...}; the
     FMU configurations in rounds (each a fresh process), the minimum per configuration."""
@@ -144,8 +131,8 @@ def measure(T: float, repeats: int) -> dict:
     out = {"model": {}, "fmu": {}}
     with tempfile.TemporaryDirectory(prefix="reduced_step_cost_") as tmp:
         fmu = str(build_fmu.build(Path(tmp) / "dist"))
-        out["parts"] = _run(PARTS_LOOP, [root], tmp)
-        res = _run(MODEL_LOOP, [repr(T), str(repeats), root], tmp)
+        out["parts"] = run_script(PARTS_LOOP, [root], tmp)
+        res = run_script(MODEL_LOOP, [repr(T), str(repeats), root], tmp)
         out["bases"] = res.pop("bases")
         for key, r in res.items():
             fid, H = key.split()
@@ -154,7 +141,7 @@ def measure(T: float, repeats: int) -> dict:
         for _ in range(repeats):
             for H in HS:
                 for fid, grav in (("rigid", "0"), ("auto", "1")):
-                    r = _run(FMU_LOOP, [fmu, fid, grav, repr(H), repr(T), "1"], tmp)
+                    r = run_script(FMU_LOOP, [fmu, fid, grav, repr(H), repr(T), "1"], tmp)
                     if (fid, H) not in out["fmu"] or r["cpu"] < out["fmu"][fid, H]["cpu"]:
                         out["fmu"][fid, H] = r
         for (fid, H), r in out["fmu"].items():
