@@ -1,6 +1,6 @@
-"""The code's shape, read from the AST of every module of the checked packages: module and function
-sizes, no import cycle, no import of another module's private name, and numpydoc docstrings on
-the public API (the API reference is generated from them with Sphinx autodoc/autosummary)."""
+"""The controllers' public API has numpydoc docstrings (the API reference is generated from them
+with Sphinx autodoc/autosummary), and the command packages' layout; module and function sizes,
+import cycles and private imports are tests/test_architecture.py's, over both packages."""
 import ast
 import re
 import subprocess
@@ -11,8 +11,6 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGES = ("controllers",)
-MAX_MODULE_LINES = 400
-MAX_FUNCTION_LINES = 50
 
 
 def modules():
@@ -32,104 +30,6 @@ MODULES = modules()
 
 def is_package(name: str) -> bool:
     return MODULES[name][0].name == "__init__.py"
-
-
-def functions(tree):
-    """(qualified name, node) of every function and method, nested ones included."""
-    def walk(node, prefix):
-        for child in ast.iter_child_nodes(node):
-            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
-                name = f"{prefix}{child.name}"
-                if not isinstance(child, ast.ClassDef):
-                    yield name, child
-                yield from walk(child, name + ".")
-    yield from walk(tree, "")
-
-
-def resolve(module: str, node: ast.ImportFrom) -> str:
-    """The absolute module an ImportFrom names."""
-    if not node.level:
-        return node.module or ""
-    base = module.split(".")
-    base = base if is_package(module) else base[:-1]
-    base = base[:len(base) - node.level + 1]
-    return ".".join(base + ([node.module] if node.module else []))
-
-
-def imports(module: str, tree):
-    """(imported module, names imported from it, node) of every import in the module."""
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            for alias in node.names:
-                yield alias.name, (), node
-        elif isinstance(node, ast.ImportFrom):
-            yield resolve(module, node), tuple(a.name for a in node.names), node
-
-
-def test_module_and_function_sizes():
-    too_long = []
-    for name, (path, tree) in MODULES.items():
-        n = len(path.read_text().splitlines())
-        if n > MAX_MODULE_LINES:
-            too_long.append(f"module {name}: {n} lines")
-        for fname, node in functions(tree):
-            length = node.end_lineno - node.lineno + 1
-            if length > MAX_FUNCTION_LINES:
-                too_long.append(f"{name}.{fname}: {length} lines")
-    assert not too_long, "\n".join(too_long)
-
-
-def import_graph():
-    """module -> the modules of PACKAGES it imports (a name imported from a package that is one
-    of its submodules counts as that submodule)."""
-    graph = {}
-    for name, (_, tree) in MODULES.items():
-        edges = set()
-        for target, names, _ in imports(name, tree):
-            for sub in (f"{target}.{n}" for n in names):
-                if sub in MODULES:
-                    edges.add(sub)
-            if target in MODULES and not all(f"{target}.{n}" in MODULES for n in names or [""]):
-                edges.add(target)
-        graph[name] = edges - {name}
-    return graph
-
-
-def test_no_import_cycle():
-    graph = import_graph()
-    state, cycles = {}, []
-
-    def visit(node, stack):
-        state[node] = "open"
-        for nxt in sorted(graph[node]):
-            if state.get(nxt) == "open":
-                cycles.append(" -> ".join(stack[stack.index(nxt):] + [nxt]))
-            elif nxt not in state:
-                visit(nxt, stack + [nxt])
-        state[node] = "done"
-
-    for node in sorted(graph):
-        if node not in state:
-            visit(node, [node])
-    assert not cycles, "\n".join(cycles)
-
-
-def test_the_import_graph_is_read():
-    # the checks above would pass vacuously on a graph without edges
-    graph = import_graph()
-    assert "controllers.design.lqr" in graph["controllers.design.shaped"]
-    assert "controllers.cosim.master" in graph["controllers.experiment.run"]
-
-
-def test_no_import_of_another_modules_private_name():
-    found = []
-    for name, (_, tree) in MODULES.items():
-        for target, names, node in imports(name, tree):
-            private = [n for n in names if n.startswith("_")]
-            private += [p for p in target.split(".") if p.startswith("_") and p != "__future__"]
-            if private and target != name:
-                found.append(f"{name}:{node.lineno} imports {private} from {target}")
-    assert not found, "\n".join(found)
 
 
 # -- docstrings ------------------------------------------------------------------------------------
