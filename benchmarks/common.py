@@ -307,6 +307,18 @@ def read_json(path: Path):
     return json.loads(path.read_text())
 
 
+
+def read_cache(path: Path, header: dict, section: str) -> dict:
+    """The `section` of a JSON cache written by `write_json`, if the file exists and was
+    measured on the clean model sources and the machine of `header` (`compatible`); else {}
+    (a table does not mix sources or machines)."""
+    if not Path(path).exists():
+        return {}
+    stored = read_json(path)
+    if not isinstance(stored, dict) or not compatible(stored.get("header"), header):
+        return {}
+    return stored.get(section, {})
+
 def save_png(fig, path: Path, header: dict, **kw):
     """matplotlib figure as PNG with the header in its text chunks."""
     _check_header(header)

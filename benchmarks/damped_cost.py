@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, compatible, parse_or_work, peak_rss_mb, read_json,  # noqa: E402
+from common import (RESULTS, parse_or_work, peak_rss_mb, read_cache,  # noqa: E402
                     result_header, run_worker, seal, source_hash, write_csv, write_json,
                     write_md)
 from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
@@ -192,12 +192,7 @@ def configurations(names: list[str]) -> list[dict]:
 
 def load_cache(header: dict) -> dict:
     """run key -> stored run of CACHE measured on the model sources and machine of `header`."""
-    if not CACHE.exists():
-        return {}
-    stored = read_json(CACHE)
-    if not isinstance(stored, dict) or not compatible(stored.get("header"), header):
-        return {}
-    return {k: r for k, r in stored.get("runs", {}).items()
+    return {k: r for k, r in read_cache(CACHE, header, "runs").items()
             if r.get("source_hash") == header["model_source_hash"]
             and r.get("ref_tol_u") == REF_TOL_U}
 

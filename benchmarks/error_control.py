@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, compatible, parse_or_work, read_json, result_header,  # noqa: E402
+from common import (RESULTS, parse_or_work, read_cache, result_header,  # noqa: E402
                     run_worker, seal, write_csv, write_json, write_md)
 from pendulum_lab.scenes import FLEXIBLE, PERTURBED, H  # noqa: E402
 
@@ -106,11 +106,7 @@ def verdict(run: dict, ref, tol: float) -> dict:
 
 
 def load_references(header: dict) -> dict:
-    if not REF_CACHE.exists():
-        return {}
-    stored = read_json(REF_CACHE)
-    ok = isinstance(stored, dict) and compatible(stored.get("header"), header)
-    return stored.get("references", {}) if ok else {}
+    return read_cache(REF_CACHE, header, "references")
 
 
 def table(rows: list[dict]) -> str:

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, compatible, parse_or_work, peak_rss_mb, read_json,  # noqa: E402
+from common import (RESULTS, parse_or_work, peak_rss_mb, read_cache,  # noqa: E402
                     result_header, run_worker, seal, source_hash, write_csv, write_json,
                     write_md)
 from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
@@ -67,12 +67,7 @@ REF_CACHE = RESULTS / "flex_references.json"  # θ and tip of every converged re
 def load_references(header: dict) -> dict:
     """scene -> stored reference of REF_CACHE, if it was computed on the model sources and the
     machine of `header` (else none: a table does not mix sources or machines)."""
-    if not REF_CACHE.exists():
-        return {}
-    stored = read_json(REF_CACHE)
-    if not isinstance(stored, dict) or not compatible(stored.get("header"), header):
-        return {}
-    return {scene: ref for scene, ref in stored.get("references", {}).items()
+    return {scene: ref for scene, ref in read_cache(REF_CACHE, header, "references").items()
             if ref.get("source_hash") == header["model_source_hash"]}
 
 
