@@ -70,19 +70,20 @@ def _tol(atol, s, k, e, r, g):
     return {"atol": atol, "justification": _WHY.format(s=s, k=k, e=e, r=r, g=g)}
 
 
+TIME_TOL = {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"}
 TOLERANCES: dict[str, dict[str, dict]] = {
     "full": {  # sensitivity set by the Newton tolerance (energy, stress: the elastic state)
-        "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
+        "time": TIME_TOL,
         "theta": _tol(3e-12, "2.12e-14 rad", "2.0e-14", "1.0e-9", "7.2e-4", "2.2e-3"),
         "omega": _tol(2e-11, "1.15e-13 rad/s", "1.4e-13", "1.3e-8", "4.7e-3", "1.6e-2"),
         "alpha": _tol(6e-11, "5.33e-13 rad/s2", "7.3e-13", "3.0e-8", "3.9e-2", "1.1e-1"),
         "energy": _tol(2e-8, "1.38e-10 J", "1.9e-10", "4.5e-8", "2.1e-3", "1.9e-3"),
         "sigma_vm_max": _tol(25.0, "0.201 Pa (of 3.6e6)", "0.28", "1.7e3", "2.0e3", "1.9e3"),
     },
-    # sigma_vm_max carries the undamped modal vibration: phase-sensitive. Re-measured 2026-12-18
-    # on the step in shared eigenbases (reduced/bases.py)
+    # sigma_vm_max carries the undamped modal vibration: phase-sensitive; measured on the step
+    # in shared eigenbases (reduced/bases.py)
     "reduced": {
-        "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
+        "time": TIME_TOL,
         "theta": _tol(4e-13, "3.9e-15 rad", "2.6e-15", "4.6e-8", "7.2e-4", "2.2e-3"),
         "omega": _tol(3e-12, "2.5e-14 rad/s", "1.7e-14", "2.3e-6", "4.7e-3", "1.6e-2"),
         "alpha": _tol(2e-11, "1.0e-13 rad/s2", "3.1e-13", "1.3e-4", "3.9e-2", "1.1e-1"),
@@ -90,7 +91,7 @@ TOLERANCES: dict[str, dict[str, dict]] = {
         "sigma_vm_max": _tol(6.0, "4.8e-3 Pa (of 1.2e7)", "0.11", "3.3e6", "4.0e6", "1.4e3"),
     },
     "rigid": {  # E does not enter the rigid ODE: only rho and g can be caught
-        "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
+        "time": TIME_TOL,
         "theta": _tol(1e-13, "1.0e-15 rad", "5.6e-16", "0 (no elasticity)", "7.2e-4", "2.2e-3"),
         "omega": _tol(7e-13, "6.2e-15 rad/s", "3.4e-15", "0 (no elasticity)", "4.7e-3",
                       "1.6e-2"),
@@ -99,8 +100,8 @@ TOLERANCES: dict[str, dict[str, dict]] = {
         "energy": _tol(2e-13, "1.3e-15 J", "8.9e-16", "0 (no elasticity)", "2.1e-3", "1.9e-3"),
     },
     "auto": {  # the default; this input stays in the reduced model's range: the reduced numbers
-        # bit for bit (measured 2026-12-18), its own round-off and kernel probe all the same
-        "time": {"atol": 1e-12, "justification": "fmpy's communication points start + n·H"},
+        # bit for bit, its own round-off and kernel probe all the same
+        "time": TIME_TOL,
         "theta": _tol(3e-13, "2.3e-15 rad", "4.6e-15", "2.9e-8", "7.2e-4", "2.2e-3"),
         "omega": _tol(2e-12, "1.5e-14 rad/s", "2.8e-14", "2.3e-6", "4.7e-3", "1.6e-2"),
         "alpha": _tol(2e-11, "5.7e-14 rad/s2", "3.3e-13", "1.3e-4", "3.9e-2", "1.1e-1"),
