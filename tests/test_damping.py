@@ -92,11 +92,13 @@ def test_no_damping_is_the_undamped_model():
 def test_a_spinning_damped_body_settles_and_dissipates_nothing_more():
     """Frame indifference: a damped body spun at 10 rad/s (gravity off, no torque) rings down to
     its centrifugal stretch; then the dissipation rate is zero and θ̇ stays at ω (which the
-    stretch lowered by 0.12 %, the angular momentum being kept), to the scheme's phase error. The angular momentum is kept to
-    round-off (measured 2.5e-13 relative over 0.6 s with the Newton iteration converged to 1e-13
-    m; at the default tolerance 4.3e-8, as undamped: 3.0e-8)."""
+    stretch lowered by 0.12 %, the angular momentum being kept), to the scheme's phase error.
+    The angular momentum is kept to round-off: measured 1.2e-12 relative at most over 0.6 s with
+    the Newton iteration converged to 1e-15 m. The ringing's first 0.12 s take 29 midpoint steps
+    per communication step (the damped-transient rule), and each stage leaves a momentum error
+    of its Newton tolerance: 1.4e-10 at 1e-13 m."""
     m = FullPendulum(SOFT.with_(damping_ratio=0.2), omega0=10.0,
-                     options=SolverOptions(tol_u=1e-13))
+                     options=SolverOptions(tol_u=1e-15))
     L0 = m.angular_momentum()
     drift, dissipated, theta, omega = 0.0, [], [], []
     for _ in range(60):

@@ -47,6 +47,7 @@ from .options import SolverOptions
 from .predictor import predicted_positions
 from .schemes import SCHEMES, composition, damped_internal_steps
 from .tangent import CorotatedTangent
+from .transient import TRANSIENT_MODES, TransientMonitor
 from .vibration import EXCITED_COUPLING, EXCITED_RELEASE, FirstModeMonitor
 
 
@@ -99,8 +100,7 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
     Notes
     -----
     Advance with ``step(Mz, dt)`` or ``advance(Mz, H, dt_max)`` (`stepping.SteppedModel`); read
-    `theta`, `omega`, `alpha`, ``energy()``, ``angular_momentum()``; ``stress()`` only when
-    stresses are wanted (`body.outputs.ElasticOutputs`).
+    `theta`, `omega`, `alpha`, ``energy()``, ``angular_momentum()``, ``stress()`` (`ElasticOutputs`).
     """
 
     fidelity_name = "full"
@@ -128,14 +128,13 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         self.mgl = self.rigid.mass * G_EARTH * self.rigid.l_com  # energy scale [J]
         self.tol_energy = TOL_ENERGY * self.mgl
         self.ops = assemble(self.mesh, self.p)
-        # the Kelvin–Voigt factor from the first mode's frequency (computed only when damped)
-        self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0
+        self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0  # Kelvin–Voigt [s]
         self.stats = {"steps": 0, "stages": 0, "newton_iterations": 0, "rejections": 0,
                       "factorizations": 0, "tangent_refreshes": 0, "full_newton_steps": 0,
                       "excited_steps": 0, "newton_restarts": 0, "line_search_cuts": 0,
-                      "accuracy_refinements": 0}
+                      "accuracy_refinements": 0, "transient_steps": 0}
         self._omega_estimate = cantilever_frequency(self.p)  # ≤ the first elastic one [rad/s]
-        self._excited = False
+        self._excited = self._refined = False  # the excited-body rule's flag, any rule's
         self._omega_of, self._omega = None, 0.0  # `omega` of the state object _omega_of
         self.budget = WorkBudget(1)  # the Newton work the current communication step may spend
         self._build_spaces()
@@ -143,6 +142,8 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         self._precompute_vectors()
         self.vibration = FirstModeMonitor(self.p, self.ops, self._M, self._f_grav, self.mgl,
                                           lambda: self.modes)
+        self.transient = TransientMonitor(self.p, self.ops, self._M, self._f_grav, self.beta,
+                                          lambda: compute_basis(self.ops, TRANSIENT_MODES, []))
         self.tangent = CorotatedTangent(self.fes, self.nV, self.p, self.material,
                                         self.elastic.rules, self._hinge_form(), self._X, self._M,
                                         self.beta)
@@ -245,19 +246,24 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
     def step(self, Mz: float, dt: float):
         """Advance by dt [s] with Mz [N m] held, as one internal step of the scheme (no excited-body
         refinement); atomic."""
-        self._excited = False  # a single step is taken as asked
+        self._excited = self._refined = False  # a single step is taken as asked
         super().step(Mz, dt)
 
     def _min_internal_steps(self, Mz: float, H: float, n: int) -> int:
         """With scheme "auto": the excited-body rule (`_excited_steps`) and, on a damped body,
-        enough midpoint steps where damping rules the compositions out
-        (`schemes.damped_internal_steps`)."""
-        self._excited = False
+        the damped-transient rule (`transient`) and enough midpoint steps where damping rules the
+        compositions out (`schemes.damped_internal_steps`)."""
+        self._excited = self._refined = False
         if self.opt.scheme != "auto":
             return self._accurate_steps(Mz, H, n)
         if self.opt.excited_dt is not None:
             n = self._excited_steps(Mz, H, n)
+        self._refined = self._excited
         if self.beta:
+            n, transient = self.transient.internal_steps(self._state, self.rigid, self.theta,
+                                                         self.omega, Mz, H, n, self._excited)
+            self._refined |= transient
+            self.stats["transient_steps"] += transient
             n = damped_internal_steps(self.rigid, self.theta, self.omega, Mz, H, n, self.beta)
         return self._accurate_steps(Mz, H, n)
 
@@ -321,7 +327,7 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         """The stage fractions of the internal step dt [s] under the held torque Mz [N m]
         (`schemes.composition`)."""
         return composition(self.opt.scheme, self.rigid, self.theta, self.omega, Mz, dt,
-                           self._excited, self.beta)
+                           self._refined, self.beta)
 
     def _solve_step(self, Mz: float, dt: float):
         """One energy–momentum step of dt (a stage of the composition)."""
@@ -385,7 +391,6 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         self._state = FEMState(st.t + dt, u.copy(), v_new, theta_new, Mz, work, geo_rot,
                                self._u_tan, du_bar, self._excited, dt, dissipated, st.shadow)
 
-    # ------------------------------------------------------------------ helpers
     def _proxy_angle(self, u) -> float:
         uV = u[: self.nV]
         return math.atan2(float(self._s_vec @ uV), self._c0 + float(self._c_vec @ uV))

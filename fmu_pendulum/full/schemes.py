@@ -98,8 +98,7 @@ def composition(scheme: str, rigid, theta: float, omega: float, Mz: float, dt: f
     Parameters
     ----------
     scheme : str
-        One of `SCHEMES`; ``"auto"`` takes Suzuki's 5 stages while the body is excited
-        (`vibration`), above AUTO_YOSHIDA_UP_TO or a turn of AUTO_YOSHIDA_TURN per step, else the
+        One of `SCHEMES`; ``"auto"`` takes Suzuki's 5 stages while a rule refines, above AUTO_YOSHIDA_UP_TO or a turn of AUTO_YOSHIDA_TURN per step, else the
         midpoint rule alone where `midpoint_suffices`, else Yoshida's 3; on a damped body the
         next lower composition where the chosen one is not `stable_on_damped_body`.
     rigid : RigidProperties
@@ -107,7 +106,8 @@ def composition(scheme: str, rigid, theta: float, omega: float, Mz: float, dt: f
     theta, omega, Mz, dt : float
         State [rad], [rad/s], held torque [N m] and internal step [s].
     excited : bool
-        Whether the excited-body rule refines the current communication step.
+        Whether a rule refines the current communication step: the excited-body rule
+        (`vibration`) or the damped-transient rule (`transient`).
     beta : float
         The Kelvin–Voigt factor β [s] (0: undamped).
 

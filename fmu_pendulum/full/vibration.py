@@ -85,34 +85,13 @@ class FirstModeMonitor:
 
     @functools.cached_property
     def _mode(self):
-        basis = self._first_mode()
-        phi = basis.Phi[:, 0]
-        w1 = 2.0 * math.pi * float(basis.frequencies[0])
-        Mphi = self.M @ phi
-        b_drive = float(phi @ self.ops.f_torque)
-        b_centrifugal = float(Mphi @ self.ops.X)
-        return phi, Mphi, w1, b_drive, b_centrifugal
+        return mode_vectors(self.ops, self.M, self._first_mode(), 0)
 
     def energy(self, state, omega: float, Mz: float) -> float:
         """E₁ [J] of the full model's state (`FEMState`) with the torque Mz [N m] held over the
         next step."""
-        phi, Mphi, w1, b_drive, b_cf = self._mode
-        X = self.ops.X
-        nV = X.shape[0]
-        u_body = rotate_by(X + state.u[:nV], -state.theta) - X
-        q = float(Mphi @ u_body)
-        qd = 0.0 if state.du_bar is None else float(Mphi @ state.du_bar[:nV])
-        load = omega * omega * b_cf
-        phi_world = None
-        if self.f_grav is not None:
-            phi_world = rotate_by(phi, state.theta)  # φᵀ R(−θ) f = (R(θ) φ)ᵀ f
-            load += float(phi_world @ self.f_grav)
-        if self.p.follower:
-            load += Mz * b_drive
-        elif Mz != 0.0:
-            phi_world = rotate_by(phi, state.theta) if phi_world is None else phi_world
-            load += Mz * float(phi_world @ self.ops.f_torque)
-        q_s = load / (w1 * w1)
+        q, qd, q_s = modal_coordinates(self, self._mode, state, omega, Mz)
+        w1 = self._mode[2]
         return 0.5 * qd * qd + 0.5 * w1 * w1 * (q - q_s) ** 2
 
     def coupling(self, state, omega: float, alpha: float, Mz: float, h: float, gammas) -> float:
@@ -125,3 +104,36 @@ class FirstModeMonitor:
         phase = min(1.0, phase_error(gammas, w1 * h) * w1 * PHASE_HORIZON)
         spin = max(abs(omega), abs(omega + alpha * SPIN_LOOKAHEAD))
         return self.energy(state, omega, Mz) / self.energy_scale * spin * spin / w1 * phase
+
+
+def modal_coordinates(monitor, mode, state, omega: float, Mz: float) -> tuple:
+    """(q, q̇, q_s) of one normal mode in the full model's state (`FEMState`): its coordinate
+    q = φᵀ M u_body [kg^½ m], rate and quasi-static value under the loads of the next step
+    (drive torque Mz [N m] held, body-frame gravity, centrifugal at ω [rad/s]).
+
+    `monitor` gives p, ops and f_grav; `mode` is (φ, Mφ, Ω [rad/s], φᵀ f_torque, (Mφ)ᵀ X)."""
+    phi, Mphi, w, b_drive, b_cf = mode
+    X = monitor.ops.X
+    nV = X.shape[0]
+    u_body = rotate_by(X + state.u[:nV], -state.theta) - X
+    q = float(Mphi @ u_body)
+    qd = 0.0 if state.du_bar is None else float(Mphi @ state.du_bar[:nV])
+    load = omega * omega * b_cf
+    phi_world = None
+    if monitor.f_grav is not None:
+        phi_world = rotate_by(phi, state.theta)  # φᵀ R(−θ) f = (R(θ) φ)ᵀ f
+        load += float(phi_world @ monitor.f_grav)
+    if monitor.p.follower:
+        load += Mz * b_drive
+    elif Mz != 0.0:
+        phi_world = rotate_by(phi, state.theta) if phi_world is None else phi_world
+        load += Mz * float(phi_world @ monitor.ops.f_torque)
+    return q, qd, load / (w * w)
+
+
+def mode_vectors(ops, mass, basis, i: int) -> tuple:
+    """(φ, Mφ, Ω [rad/s], φᵀ f_torque, (Mφ)ᵀ X) of normal mode i of `basis` (`ModalBasis`)."""
+    phi = basis.Phi[:, i]
+    Mphi = mass @ phi
+    return (phi, Mphi, 2.0 * math.pi * float(basis.frequencies[i]), float(phi @ ops.f_torque),
+            float(Mphi @ ops.X))
