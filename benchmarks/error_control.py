@@ -11,8 +11,8 @@ scene's length). Per run, in a fresh process: whether it completed or was refuse
 largest |θ − θ_ref| against the converged reference over the steps it took, its final
 error_estimate, and the wall time. The reference: the twice-finer mesh with small internal
 steps (`reference_settings`), no error control. Verdicts: "ok" when refused or within
-theta_tol; "bounds" when the estimate is at least the true error; "within 10x" when it is at
-most ten times it (the true error floored at 1e-9 rad). Writes
+theta_tol; "bounds" when the estimate is at least the true error; "within 10x" when it bounds
+it and is at most ten times it (the true error floored at 1e-9 rad), as issue 22 asks. Writes
 benchmarks/results/error_control.{md,csv} and the references to error_control_references.json.
 """
 from __future__ import annotations
@@ -101,7 +101,7 @@ def verdict(run: dict, ref, tol: float) -> dict:
     return dict(row, theta_err=err,
                 ok="ok" if (run["status"] != "completed" or err <= tol) else "WRONG OK",
                 bounds="yes" if est >= err else "no",
-                within_10x="yes" if est <= 10 * max(err, FLOOR) else "no",
+                within_10x="yes" if err <= est <= 10 * max(err, FLOOR) else "no",
                 ratio=est / max(err, FLOOR))
 
 
