@@ -41,8 +41,8 @@ from ..rigid import RigidProperties
 from ..stepping import MAX_INTERNAL_STEPS, SteppedModel, StepRefused, check_initial
 from .accuracy import Shadow, choose_mesh, estimate, within_budget
 from .forms import FullForms
-from .newton import (TOL_ENERGY, TOL_FLOOR, TOL_REL, NewtonFailure, NewtonIteration,
-                     WorkBudget, WorkBudgetExceeded)
+from .newton import (TOL_ENERGY, TOL_ENERGY_DAMPED, TOL_FLOOR, TOL_REL, NewtonFailure,
+                     NewtonIteration, WorkBudget, WorkBudgetExceeded)
 from .options import SolverOptions
 from .predictor import predicted_positions
 from .schemes import SCHEMES, composition, damped_internal_steps
@@ -126,7 +126,7 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
             self.space = SpaceCheck.of(self.p, self.rigid)
         self.material = NeoHookean(self.p)
         self.mgl = self.rigid.mass * G_EARTH * self.rigid.l_com  # energy scale [J]
-        self.tol_energy = TOL_ENERGY * self.mgl
+        self.tol_energy = (TOL_ENERGY_DAMPED if self.p.damping_ratio else TOL_ENERGY) * self.mgl
         self.ops = assemble(self.mesh, self.p)
         self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0  # Kelvin–Voigt [s]
         self.stats = {"steps": 0, "stages": 0, "newton_iterations": 0, "rejections": 0,

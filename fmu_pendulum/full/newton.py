@@ -31,6 +31,11 @@ TOL_FLOOR = 1e-10
 # without gravity too): the displacement rule alone lets the slender steel rods' energy balance
 # drift by 2e-5 of m g ℓ (benchmarks/results/stability_subset.md).
 TOL_ENERGY = 1e-10
+# ... and on a damped body 1000 times less: the balance E + D − W of the stress suite's damped
+# cases (benchmarks/results/stability.md) takes the energy the iterates leave once per stage,
+# 1e-6 to 6e-6 of m g ℓ over 1 s at TOL_ENERGY, 3e-8 to 4.2e-7 at this, for about 30 % more
+# Newton iterations (the soft and the 2 mm rod released: 2.4 to 3.2 and 2.1 to 2.8 per stage).
+TOL_ENERGY_DAMPED = 1e-13
 # Safeguards of an iteration that goes wrong (a converging one never meets them). A quasi-Newton
 # update whose error estimate rᵀA⁻¹r exceeds DIVERGED times the least one of the stage (or is not
 # finite) sends the iteration back to that best iterate and on in full Newton: on the slender
