@@ -155,3 +155,18 @@ def test_the_model_never_takes_an_unstable_composition():
     with pytest.raises(UnstableScheme):
         explicit.advance(0.0, 0.01, 0.04)
     assert encode_state(explicit.get_state()) == before
+
+
+def test_a_damped_release_keeps_the_discrete_energy_balance():
+    """E + D − W over a damped soft body's swing from π/2 (gravity, 0.5 s at the defaults): the
+    energy the Newton iterates leave enters the balance once per stage, so a damped body stops
+    at TOL_ENERGY_DAMPED (full/newton.py). Measured 1.6e-8 of m g ℓ; 1.6e-6 at the undamped
+    bodies' TOL_ENERGY, above the 1e-6 the damped stress cases must keep."""
+    m = FullPendulum(PendulumParams(E=1e8, damping_ratio=0.05, maxh=0.06), theta0=math.pi / 2)
+    e0, worst = m.energy()["total"], 0.0
+    for _ in range(50):
+        m.advance(0.0, 0.01, 0.04)
+        e = m.energy()
+        worst = max(worst, abs(e["total"] + e["dissipated"] - e["work"] - e0) / m.mgl)
+    assert e["dissipated"] / m.mgl > 1e3 * worst   # the balance is not trivially met
+    assert worst < 1e-7
