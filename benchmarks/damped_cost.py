@@ -3,6 +3,7 @@
     python -m benchmarks damped_cost                    # every damped scene, ~3 h on 2 shared cores
     python -m benchmarks damped_cost --only soft_damped,soft_damped_torque
     python -m benchmarks damped_cost --reuse-references # the runs stored in damped_references.json
+    python -m benchmarks damped_cost --cost-only steel_damped,steel_damped_torque  # no reference
 
 Scenes: the damped variants of pendulum_lab.scenes (group flexible, ``<body>_damped``,
 ``<body>_damped_torque``, ``<body>_damped_hold``), H = 0.01 s. Per scene, each in a fresh
@@ -173,12 +174,14 @@ def worker(c: dict) -> dict:
             "source_hash": source_hash()}
 
 
-def configurations(names: list[str]) -> list[dict]:
+def configurations(names: list[str], cost_only: frozenset = frozenset()) -> list[dict]:
     """The defaults first (each damped run next to its undamped one), then the reference runs of
-    the cheapest recipes first."""
+    the cheapest recipes first (none for the scenes in cost_only)."""
     cfgs = [dict(scene=n, kind=k) for n in names for k in ("default", "undamped")]
     runs = {}
     for n in names:
+        if n in cost_only:
+            continue
         for role in ("ref", "check", "split"):
             for r in reference_runs(n)[role]:
                 runs[run_key(n, r)] = dict(scene=n, kind="level", scheme=r[0], dt=r[1],
@@ -261,6 +264,7 @@ def analyse(scene: str, results: dict) -> dict:
         row["cpu_ratio"] = d["cpu_per_sim_s"] / u["cpu_per_sim_s"]
     ref, check, split = (_combined(scene, results, k) for k in ("ref", "check", "split"))
     if ref is None:
+        row["meets"] = "no reference (--cost-only)"
         return row
     first = results[run_key(scene, reference_runs(scene)["ref"][0])]
     row.update(ref_ndof=first["ndof"], ref_beta_s=first["beta"], ref_f1_hz=first["f1"])
@@ -330,7 +334,7 @@ def report(rows, failed, info, total, hashes):
         + "; dearer: " + (", ".join(f"{r['scene']} {r['wall_ratio']:.2f}" for r in cheaper
                                     if r["wall_ratio"] >= 1) or "none") + "."]
     md += ["", "References (fine mesh, maxh / 2):", ""]
-    md += _table([dict(r, recipe=settings_of(r["scene"])) for r in rows],
+    md += _table([dict(r, recipe=settings_of(r["scene"])) for r in rows if "ref_ndof" in r],
                  ["scene", "recipe", "ref_ndof", "ref_f1_hz", "ref_beta_s"],
                  ["scene", "recipe", "dofs", "f₁ [Hz]", "β [s]"])
     if failed:
@@ -350,6 +354,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", help="comma-separated damped scene names (default: all)")
+    ap.add_argument("--cost-only", default="",
+                    help="comma-separated scenes whose cost alone is measured, without the "
+                    "converged reference (the steel one at H/128 takes hours)")
     ap.add_argument("--reuse-references", action="store_true",
                     help=f"take the reference runs stored in {CACHE.name} by an earlier run on "
                     "the same model sources and machine instead of recomputing them")
@@ -361,7 +368,9 @@ def main(argv=None):
         raise SystemExit(f"no damped scene in {a.only!r}: {', '.join(damped_scenes())}")
     info = result_header("damped_cost", settings=settings_text())
     t_start = time.perf_counter()
-    results, failed = _execute(configurations(names), load_cache(info), a.reuse_references, info)
+    cost_only = frozenset(filter(None, a.cost_only.split(",")))
+    results, failed = _execute(configurations(names, cost_only), load_cache(info),
+                               a.reuse_references, info)
     rows = [analyse(n, results) for n in names]
     report(rows, failed, info, round(time.perf_counter() - t_start, 1),
            [r["source_hash"] for r in results.values()])
