@@ -49,8 +49,9 @@ def main(argv=None):
             print(rows[-1], flush=True)
     body = "\n".join(["# The first mode's free vibration, damped", "",
                       "Soft body (E = 1e8 Pa, default mesh), gravity off, released from its first "
-                      "mode at 0.2 mm, H = 0.0025 s, five periods. The full model's deficit is the "
-                      "midpoint rule's own damping error at Ω₁ h = 0.32.", ""] + rows)
+                      "mode at 0.2 mm, H = 0.0025 s, five periods, at the full model's defaults "
+                      "(its damped-transient rule chooses the internal steps and the composition; "
+                      "full/transient.py).", ""] + rows)
     write_md(RESULTS / "damping_decay.md", seal(info), body)
 
 

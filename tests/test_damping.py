@@ -3,10 +3,11 @@ rate, the same β in the full and the reduced model.
 
 Coarse mesh (maxh 0.06) and the soft body (E = 1e8, f1 = 20.7 Hz), gravity off. Measured at the
 bounds' writing: the first mode's damping ratio from the logarithmic decrement of a released
-first-mode vibration (0.2 mm amplitude, the linear regime; H = 0.0025) is 1.2-1.5 % below ζ₁ in
-the full model (the midpoint rule's own damping error at Ω₁ h = 0.32) and 0.1 % off in the
-reduced one (its modal flow is exact); bound 5 %, the issue's. The energy balance
-E + D − W closes to 1e-8 of m g ℓ (bound 1e-6 m g ℓ, the issue's).
+first-mode vibration (0.2 mm amplitude, the linear regime; H = 0.0025) is 0.05-0.43 % below ζ₁
+in the full model (the damped-transient rule's composition; the midpoint rule alone at
+Ω₁ h = 0.32 was 1.2-1.5 % below) and 0.03 % off in the reduced one (its modal flow is exact);
+bound 5 %, the issue's. The energy balance E + D − W closes to 2e-11 of m g ℓ (bound 1e-6 m g ℓ,
+the issue's).
 """
 import math
 
