@@ -175,11 +175,11 @@ def report(res: dict, T: float) -> str:
         lines.append(f"| {name} | {H:g} | {r['cpu'] / T:.4f} | {r['wall'] / T:.4f} | "
                      f"{us * r['cpu'] * H / T:.1f} | {r['cpu'] / base:.2f} |")
     ratio = res["fmu"]["auto", 0.001]["cpu"] / res["fmu"]["rigid", 0.001]["cpu"]
-    lines += ["", f"Target: ≤ {TARGET} s per simulated second at H = 1 ms. The baseline is the "
-              "FMI, pythonfmu and fmpy calls alone; where they cost 8–10.4 µs per step (the "
-              "issue's quiet-machine figure; fmu_cost.csv's floor, measured on 2026-12-14), the "
-              f"ratio {ratio:.2f} measured here means {ratio * 0.008:.3f}–{ratio * 0.0104:.3f} "
-              "s per simulated second."]
+    cost = res["fmu"]["auto", 0.001]["cpu"] / T
+    lines += ["", f"Target: ≤ {TARGET} s per simulated second at H = 1 ms: "
+              f"{cost:.4f} measured, {'met' if cost <= TARGET else 'not met'}. The baseline is "
+              "the FMI, pythonfmu and fmpy calls alone, with the model's step the cheapest there "
+              f"is; the default fidelity costs {ratio:.2f} times it."]
     return "\n".join(lines)
 
 
