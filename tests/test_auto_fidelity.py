@@ -65,10 +65,9 @@ def test_auto_follows_the_full_model(runs):
     _, traj, ref, _ = runs
     th = np.array([r[0] for r in traj])
     th_ref = np.array([r[0] for r in ref])
-    # measured 3.95e-5 rad over the 1.2 s, within the default theta_tol 1e-4 rad (1.36e-5
-    # before the full model's energy stopping rule: that full run was itself 3.7e-5 rad off a
-    # Newton converged to 1e-12 m, the present one is 6e-7 rad off it)
-    assert np.max(np.abs(th - th_ref)) <= 6e-5
+    # measured 1.6e-5 rad over the 1.2 s (5.2e-6 while full, the rest the reduced model's own
+    # error after the hand-back), within the default theta_tol 1e-4 rad
+    assert np.max(np.abs(th - th_ref)) <= 2.4e-5
 
 
 @pytest.mark.parametrize("k", [29, 100])
@@ -112,3 +111,74 @@ def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="Mz_max"):
         make_model("auto", P, Mz_max=-1.0)
     assert math.isfinite(make_model("auto", P).modal.f1)
+
+
+def test_no_hand_back_that_the_next_step_undoes():
+    """The soft scene (E = 1e8, gravity, released from its swing) at theta_tol 1e-5: the reduced
+    model's expected error is close to the hand-over limit, so once the full model's steps are
+    calm a hand-back the next step would undo must not happen (the round trip loses the field
+    outside the modal basis: without the check, auto handed back and over again at 0.21 s and
+    0.42 s, and ended 2.35e-5 rad from the converged θ, 4.1e-6 with it). First 0.3 s."""
+    from fmu_pendulum.accuracy import Accuracy
+    from pendulum_lab.scenes import FLEXIBLE
+    sc = FLEXIBLE["soft"]
+    auto = make_model("auto", PendulumParams(**sc.params), sc.theta0, sc.omega0,
+                      accuracy=Accuracy(1e-5, sc.t_end))
+    law = sc.law(auto.rigid)
+    for k in range(30):
+        auto.advance(law(auto.theta, auto.omega, k * H), H, 0.04)
+    times = [t for t, old, new, _ in auto.events if (old, new) == ("full", "reduced")]
+    undone = [t for t, old, new, _ in auto.events if (old, new) == ("reduced", "full")
+              and any(abs(t - tb) < 0.5 * H for tb in times)]
+    assert undone == []
+
+
+RUBBER = PendulumParams(E=5e6, rho=1100.0, nu=0.45, maxh=0.06)   # released from π/2
+
+
+@pytest.fixture(scope="module")
+def rubber_hand_over():
+    """The rubber-like body on the reduced model for 0.12 s, its state mapped on the full model
+    (`handover.reduced_fields`), and the full model's run from the start."""
+    from fmu_pendulum.auto.handover import reduced_fields
+    red = make_model("reduced", RUBBER, math.pi / 2)
+    for _ in range(12):
+        red.advance(0.0, H, 0.04)
+    full = make_model("full", RUBBER, math.pi / 2)
+    st = red.get_state()
+    u, v = reduced_fields(red)
+    full.set_state(full.state_from_fields(st.t, st.theta, u, v, st.Mz_last, st.work))
+    ref = make_model("full", RUBBER, math.pi / 2)
+    for _ in range(12):
+        ref.advance(0.0, H, 0.04)
+    return red, full, ref
+
+
+def test_hand_over_to_full_keeps_momentum_rate_and_modal_state(rubber_hand_over):
+    from fmu_pendulum.auto.handover import reduced_state
+    red, full, _ = rubber_hand_over
+    assert full.angular_momentum() == pytest.approx(red.angular_momentum(), rel=1e-12)
+    # the shortening field gives the mapped body the reduced inertia: the rate follows
+    # (measured 8e-8 relative; 2.1e-4 on the body without it)
+    assert abs(full.omega / red.omega - 1.0) < 1e-6
+    fs, st = full.get_state(), red.get_state()
+    back = reduced_state(red, fs.t, fs.theta, fs.u[: full.nV], fs.v[: full.nV],
+                         full.angular_momentum(), fs.Mz_last, fs.work)
+    # the inverse map gives the modal state back (measured 8e-8 and 3e-7 relative)
+    assert np.linalg.norm(back.q - st.q) < 1e-6 * np.linalg.norm(st.q)
+    assert np.linalg.norm(back.v - st.v) < 3e-6 * np.linalg.norm(st.v)
+
+
+def test_hand_over_to_full_injects_no_theta_drift(rubber_hand_over):
+    """The full model from the mapped state against the full model from the start, 0.12 s to
+    0.3 s: the difference stays near that of the reduced run before the hand-over (measured
+    1.4e-6 at it, 2.9e-6 at most after it; 1.7e-4 when the map kept the rate and not the
+    inertia: the angular momentum was 2e-4 too large). Issue 23 asks theta_tol / 10 = 1e-5."""
+    red, full, ref = rubber_hand_over
+    start = abs(full.theta - ref.theta)
+    worst = start
+    for _ in range(18):
+        full.advance(0.0, H, 0.04)
+        ref.advance(0.0, H, 0.04)
+        worst = max(worst, abs(full.theta - ref.theta))
+    assert start < 3e-6 and worst < 6e-6

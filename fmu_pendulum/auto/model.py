@@ -16,11 +16,13 @@ is 10²–10³ times dearer. So:
   model's validated range (`ReducedPendulum.validity_margin` at the step's peak spin rate — ω
   and the rigid α over the step — and torque: the deformation it linearizes and its spin
   limit, the range where its measured θ error stays below 1e-4 rad per simulated second), or
-  when a reduced step fails; the displacement field is mapped exactly (rotation + modal shapes,
-  `handover.reduced_fields`);
-* full → reduced once the steps have stayed within HAND_BACK of that range for CALM_TIME and the
-  field projected on the modal basis (`handover.reduced_state`) keeps the elastic
-  energy to HAND_BACK_ENERGY (a body still ringing outside the basis stays full).
+  when a reduced step fails; the reduced field (rotation, modal shapes and their second-order
+  shortening) is mapped with its angular momentum (`handover.reduced_fields`);
+* full → reduced once the steps have stayed within HAND_BACK of that range for CALM_TIME, the
+  reduced model's expected error from there stays within HAND_BACK of theta_tol (a hand-back
+  the next step would undo), and the field projected on the modal basis
+  (`handover.reduced_state`) keeps the elastic energy to HAND_BACK_ENERGY (a body still
+  ringing outside the basis stays full).
 
 Every hand-over is recorded in `events` as (time [s], from, to, reason) — the FMU logs them at
 Info level. The state is (active model, its state, the time since when the motion is calm), so
@@ -294,7 +296,8 @@ class AutoPendulum:
         if red is None:
             return
         full = self.models["full"]
-        if 1.0 - red.validity_margin(self._peak_rate(Mz, H), Mz) >= HAND_BACK:
+        rate = self._peak_rate(Mz, H)
+        if 1.0 - red.validity_margin(rate, Mz) >= HAND_BACK:
             self._calm_since = math.inf
             return
         self._calm_since = min(self._calm_since, full.t)
@@ -304,6 +307,12 @@ class AutoPendulum:
         rs = reduced_state(red, fs.t, fs.theta, fs.u[: full.nV], fs.v[: full.nV],
                            full.angular_momentum(), fs.Mz_last, fs.work, fs.dissipated)
         red.set_state(rs)
+        # a hand-back the next step would undo loses the field outside the basis for nothing:
+        # the reduced model's expected error must stay within HAND_BACK of theta_tol too
+        left = max(self.accuracy.horizon - fs.t, 0.0)
+        if self._offset + full.error_estimate + left * error_rate(
+                red.deflection_ratio(rate, Mz)) > HAND_BACK * self.theta_tol:
+            return
         # the projection must carry the elastic motion: its energy error against the full
         # field's elastic energy (strain + kinetic beyond the rigid rotation's ½ ω L)
         e_full, e_red = full.energy(), red.energy()

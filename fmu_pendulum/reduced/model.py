@@ -55,7 +55,7 @@ from ..rigid import RigidProperties
 from ..stepping import SteppedModel, check_initial, check_inputs, check_positive, internal_steps
 from .bases import BasisCache
 from .flows import ReducedStepFailure, Scratch, StrangFlows
-from .stiffening import stretch_stiffness
+from .stiffening import Shortening, stretch_stiffness
 from .validity import DEFLECTION_LIMIT, MAX_SPIN_FRACTION, ValidityRange, error_rate
 
 DEFAULT_N_MODES = 8  # tip deflection converged to 0.6 % on very_soft (4: 5.9 %, 12: 0.5 %)
@@ -177,20 +177,20 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         return loads
 
     def _precompute_preloads(self, solver, f_t, f_grav, ns: int):
-        """The static responses to the preloads, the deflection scales of the validated range
-        and the preload stiffening (`stiffening.stretch_stiffness`)."""
+        """The preloads' static responses, the validated range's deflection scales, the preload
+        stiffening and its shortening field (`stiffening`)."""
         p, ops, X = self.p, self.ops, self.ops.X
         fy = f_grav[ns:]
         # preloads per unit ω², sin θ, cos θ: centrifugal field, body-frame gravity x and y
         pre = np.column_stack([ops.M @ X, np.concatenate([fy, 0 * fy]), f_grav])
         self._u_pre = solver.solve(pre)          # (n, 3) static responses with inertia relief
         self._check_static_deflection(ns)
-        length = p.l_center + p.r_head
-        u_c, u_t = self._u_pre[:, 0], solver.solve(f_t)[:, 0]
+        u_c, u_t, length = self._u_pre[:, 0], solver.solve(f_t)[:, 0], p.l_center + p.r_head
         self._defl_c = float(np.max(np.hypot(u_c[:ns], u_c[ns:]))) / length   # per (rad/s)²
         self._defl_t = float(np.max(np.hypot(u_t[:ns], u_t[ns:]))) / length   # per N m
         self._Kc, self._Kx, self._Ky = stretch_stiffness(self.mesh, ops.V, self.material, p,
                                                          self.modes.Phi, self._u_pre)
+        self.shortening = Shortening(pre, self._u_pre, (self._Kc, self._Kx, self._Ky))
 
     # ------------------------------------------------------------------ state
     def reset(self):

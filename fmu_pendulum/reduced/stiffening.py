@@ -72,3 +72,40 @@ def stretch_stiffness(mesh, V, material, p, Phi: np.ndarray, responses: np.ndarr
             D[i, :, b] = np.einsum("cq,cqa->a", d2 * w, H) / (4.0 * ti * db)
     return 0.5 * (D + D.transpose(0, 2, 1))
 
+
+
+class Shortening:
+    """The second-order displacement field w₂(q) behind the preload terms above, as a field.
+
+    The reduced Lagrangian's terms −qᵀK_G,c q (inertia) and ½ qᵀK_G,x/y q (gravity) are the
+    work of the preloads f_i on w₂: by reciprocity (f_i = K u_i) and the inextensibility of the
+    bent body, f_iᵀ w₂ = −½ qᵀ K_G,i q. The field here is the one in the span of the static
+    responses u_i that meets these relations exactly: w₂ = U A⁻¹ b(q), A_ij = f_iᵀ u_j,
+    b_i = −½ qᵀK_G,i q. Adding it to X + Φq makes a full-model field whose inertia, angular
+    momentum and gravity potential are the reduced model's (the hand-over of fidelity auto);
+    without it the mapped body is longer by the shortening, and the angular momentum it
+    carries at the same rate is off by qᵀK_G,c q / I (2e-4 on a rubber-like body at
+    hand-over, which the full model then turned into a θ drift).
+
+    Parameters
+    ----------
+    loads : ndarray, shape (n, k)
+        The unit preloads f_i (body frame) [N].
+    responses : ndarray, shape (n, k)
+        Their static responses u_i [m].
+    stiffness : sequence of ndarray, shape (m, m)
+        The K_G,i of `stretch_stiffness` [N/m per unit preload].
+    """
+
+    def __init__(self, loads: np.ndarray, responses: np.ndarray, stiffness):
+        keep = [i for i in range(responses.shape[1]) if np.abs(responses[:, i]).max() > 0.0]
+        gram = loads[:, keep].T @ responses[:, keep]
+        self._coef = responses[:, keep] @ np.linalg.inv(0.5 * (gram + gram.T))
+        self._K = [stiffness[i] for i in keep]
+
+    def field(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(w₂, ẇ₂), shape (n,): the field [m] and its rate [m/s] at the modal coordinates q
+        and rates v, shape (m,)."""
+        b = np.array([-0.5 * float(q @ (K @ q)) for K in self._K])
+        bd = np.array([-float(q @ (K @ v)) for K in self._K])
+        return self._coef @ b, self._coef @ bd
