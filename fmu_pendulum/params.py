@@ -6,12 +6,10 @@ checked; everything that builds a model calls it first, so a bad value fails wit
 count is estimated from the geometry and the local mesh sizes (sizing.py, measured 0.94–1.25×
 the real mesh's) and refused above `max_dofs`; `order` is limited to 1..MAX_ORDER.
 
-max_dofs = 12,000 (benchmarks/results/init_cost.csv, shared 2-core machine): the reduced model
-(the FMU's default fidelity, which solves an eigenproblem at initialization) is the costly one,
-and its cost per dof grows with the order: at order 4, 13,166 dofs take 9 s and 1.4 GB, 17,206
-dofs 18 s and 2.6 GB; at order 2, 19,556 dofs take 3 s and 0.6 GB, 33,704 dofs 24 s and 1.8 GB,
-52,112 dofs 31 s and 4.0 GB. The full model alone needs 5 s and 0.5 GB at 86,226 dofs (order 2)
-including its first factorization, so `fidelity = full` users may raise the cap.
+max_dofs = 12,000 (`python -m benchmarks init_cost`): the reduced model (the FMU's default
+fidelity, which solves an eigenproblem at initialization) is the costly one, its time and memory
+growing faster than the dofs and with the order; the full model alone initializes several times
+cheaper at the same dofs, so `fidelity = full` users may raise the cap.
 """
 from __future__ import annotations
 

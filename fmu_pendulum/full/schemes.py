@@ -98,8 +98,8 @@ def composition(scheme: str, rigid, theta: float, omega: float, Mz: float, dt: f
     Parameters
     ----------
     scheme : str
-        One of `SCHEMES`; ``"auto"`` takes Suzuki's 5 stages while a rule refines, above AUTO_YOSHIDA_UP_TO or a turn of AUTO_YOSHIDA_TURN per step, else the
-        midpoint rule alone where `midpoint_suffices`, else Yoshida's 3; on a damped body the
+        One of `SCHEMES`; ``"auto"`` takes Suzuki's 5 stages while a rule refines, above
+        AUTO_YOSHIDA_UP_TO or a turn of AUTO_YOSHIDA_TURN per step, else the midpoint rule alone where `midpoint_suffices`, else Yoshida's 3; on a damped body the
         next lower composition where the chosen one is not `stable_on_damped_body`.
     rigid : RigidProperties
         The rigid proxy of the body.
@@ -138,6 +138,16 @@ def composition(scheme: str, rigid, theta: float, omega: float, Mz: float, dt: f
     return COMPOSITIONS[scheme]
 
 
+def damped_step_allowed(rigid, theta: float, omega: float, Mz: float, dt: float,
+                        beta: float) -> bool:
+    """Whether an internal step of dt [s] is allowed on a damped body of Kelvin–Voigt factor β
+    [s] from (θ [rad], ω [rad/s]) under Mz [N m]: Yoshida's composition is stable there
+    (`stable_on_damped_body`), or the midpoint rule alone is accurate enough
+    (`midpoint_suffices`)."""
+    return (stable_on_damped_body("yoshida4", beta, dt)
+            or midpoint_suffices(rigid, theta, omega, Mz, dt))
+
+
 def damped_internal_steps(rigid, theta: float, omega: float, Mz: float, H: float, n: int,
                           beta: float) -> int:
     """The internal step count of a communication step on a damped body under scheme "auto".
@@ -168,8 +178,7 @@ def damped_internal_steps(rigid, theta: float, omega: float, Mz: float, H: float
     StepRefused
         More than `stepping.MAX_INTERNAL_STEPS` would be needed.
     """
-    while not (stable_on_damped_body("yoshida4", beta, H / n)
-               or midpoint_suffices(rigid, theta, omega, Mz, H / n)):
+    while not damped_step_allowed(rigid, theta, omega, Mz, H / n, beta):
         if 2 * n > MAX_INTERNAL_STEPS:
             raise StepRefused(f"the damped body (beta = {beta:.4g} s) would need more than "
                               f"{MAX_INTERNAL_STEPS} midpoint steps over H = {H!r} s")

@@ -35,8 +35,8 @@ import functools
 import math
 
 from ..body.beam import cantilever_frequency
-from .schemes import composition, midpoint_suffices, stable_on_damped_body
-from .vibration import GATE_OMEGA, modal_coordinates, mode_vectors
+from .schemes import composition, damped_step_allowed
+from .vibration import GATE_OMEGA, body_displacement, modal_coordinates, mode_vectors
 
 TRANSIENT_MODES = 4        # normal modes whose ringing the rule follows
 TIP_PHASE = 0.02           # allowed ε_i / ζ_i at a_i = S [-]
@@ -90,8 +90,9 @@ class TransientMonitor:
         """([(Ω_i [rad/s], ζ_i, a_i [m])], S [m]) of the state (`FEMState`) under the torque Mz
         [N m] held over the next step."""
         rows, quasi = [], 0.0
+        u_body = body_displacement(self.ops.X, state)
         for mode, tip, zeta in self._modes:
-            q, qd, q_s = modal_coordinates(self, mode, state, omega, Mz)
+            q, qd, q_s = modal_coordinates(self, mode, state, omega, Mz, u_body)
             w = mode[2]
             rows.append((w, zeta, abs(tip) * math.hypot(qd / w, q - q_s)))
             quasi += q_s * tip
@@ -121,8 +122,7 @@ class TransientMonitor:
             if k >= best_cost:  # no composition has fewer than one stage
                 break
             h = H / k
-            if not (stable_on_damped_body("yoshida4", self.beta, h)
-                    or midpoint_suffices(rigid, theta, omega, Mz, h)):
+            if not damped_step_allowed(rigid, theta, omega, Mz, h, self.beta):
                 continue
             x, cost = excess(k, True)
             closest = min(closest, (x, k))

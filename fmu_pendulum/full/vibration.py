@@ -106,16 +106,23 @@ class FirstModeMonitor:
         return self.energy(state, omega, Mz) / self.energy_scale * spin * spin / w1 * phase
 
 
-def modal_coordinates(monitor, mode, state, omega: float, Mz: float) -> tuple:
+def body_displacement(X, state):
+    """The co-rotated displacement R(−θ)(X + u) − X (n,) [m] of the state (`FEMState`)."""
+    return rotate_by(X + state.u[: X.shape[0]], -state.theta) - X
+
+
+def modal_coordinates(monitor, mode, state, omega: float, Mz: float, u_body=None) -> tuple:
     """(q, q̇, q_s) of one normal mode in the full model's state (`FEMState`): its coordinate
     q = φᵀ M u_body [kg^½ m], rate and quasi-static value under the loads of the next step
     (drive torque Mz [N m] held, body-frame gravity, centrifugal at ω [rad/s]).
 
-    `monitor` gives p, ops and f_grav; `mode` is (φ, Mφ, Ω [rad/s], φᵀ f_torque, (Mφ)ᵀ X)."""
+    `monitor` gives p, ops and f_grav; `mode` is (φ, Mφ, Ω [rad/s], φᵀ f_torque, (Mφ)ᵀ X);
+    u_body: the state's `body_displacement` where the caller has it."""
     phi, Mphi, w, b_drive, b_cf = mode
     X = monitor.ops.X
     nV = X.shape[0]
-    u_body = rotate_by(X + state.u[:nV], -state.theta) - X
+    if u_body is None:
+        u_body = body_displacement(X, state)
     q = float(Mphi @ u_body)
     qd = 0.0 if state.du_bar is None else float(Mphi @ state.du_bar[:nV])
     load = omega * omega * b_cf
