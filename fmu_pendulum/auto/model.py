@@ -93,7 +93,6 @@ class AutoPendulum:
         self.p = params.validate()
         self.theta0, self.omega0 = check_initial(theta0, omega0)
         self.accuracy = accuracy or Accuracy()
-        self.theta_tol = self.accuracy.theta_tol
         self._offset = 0.0
         # the members share the mesh whose space error theta_tol allows (a hand-over maps fields)
         self.p, self.mesh, _, _ = choose_mesh(self.p, self.accuracy)
@@ -132,6 +131,11 @@ class AutoPendulum:
                                               self.options, accuracy=self.accuracy,
                                               mesh=self.mesh, **extra)
         return self.models[name]
+
+    @property
+    def theta_tol(self) -> float:
+        """What the run asks of θ [rad] (`accuracy`)."""
+        return self.accuracy.theta_tol
 
     def _budget(self):
         """The active model keeps what the models before it left of theta_tol."""
