@@ -36,13 +36,25 @@ def test_mode_error_matches_the_composed_step_on_a_damped_mode(scheme):
         abs(mu / np.exp(lam) - 1) / x, rel=1e-9)
 
 
-def test_the_rule_is_off_where_there_is_nothing_to_resolve():
+def test_the_rule_is_off_on_an_undamped_body():
     soft = FullPendulum(PendulumParams(E=1e8, maxh=0.06), theta0=1.0)
+    assert not soft.transient.active
+    soft.advance(0.0, H, 0.04)
+    assert soft.stats["transient_steps"] == 0
+
+
+def test_damped_steel_is_resolved_while_it_rings_and_then_let_go():
+    """Released steel at ζ₁ = 2 % (945 Hz): the release rings at ~1.5e-8 m of tip for a few
+    communication steps, which the rule follows with many internal steps; by 0.1 s the ringing
+    is below TRANSIENT_FLOOR and the steps are single again."""
     steel = FullPendulum(PendulumParams(damping_ratio=0.02, maxh=0.06), theta0=1.0)
-    assert not soft.transient.active and not steel.transient.active   # undamped; too stiff
-    for m in (soft, steel):
-        m.advance(0.0, H, 0.04)
-        assert m.stats["transient_steps"] == 0
+    assert steel.transient.active
+    counts = []
+    for _ in range(10):
+        before = steel.stats["transient_steps"]
+        steel.advance(0.0, H, 0.04)
+        counts.append(steel.stats["transient_steps"] - before)
+    assert counts[0] > 0 and counts[-1] == 0, counts
 
 
 def test_held_ringing_of_a_damped_soft_body_is_resolved_and_the_rule_lets_go():

@@ -25,8 +25,12 @@ else Yoshida's, else the midpoint rule where `schemes.damped_internal_steps` all
 TRANSIENT_MAX_STEPS (where none of those meets it, the one closest to it). An overdamped mode
 (ζ ≥ 1) has no phase to keep. TIP_PHASE leaves the 2 %-of-peak tip criterion of the damped
 scenes a margin of about 2.5 (the soft release at ε/ζ = 0.014 measured 0.6 % of its peak tip).
-Bodies whose cantilever estimate exceeds `vibration.GATE_OMEGA` (the steel default) and undamped
-bodies skip the rule.
+Undamped bodies skip the rule (their ringing does not decay; the excited-body rule of `vibration`
+handles what of it matters). On damped steel (945 Hz at ζ₁ = 2 %) the start of a release or a hold
+rings at 1e-8 to 1e-7 m of tip for about 0.06 s; following it costs up to TRANSIENT_MAX_STEPS
+internal steps in the first four to six communication steps, after which the ringing is below
+TRANSIENT_FLOOR and the step is one internal step again. TRANSIENT_FLOOR is the damped scenes'
+least tip tolerance (2 % of a 1e-8 m peak) over 2.
 """
 from __future__ import annotations
 
@@ -34,13 +38,12 @@ import cmath
 import functools
 import math
 
-from ..body.beam import cantilever_frequency
 from .schemes import composition, damped_step_allowed
-from .vibration import GATE_OMEGA, body_displacement, modal_coordinates, mode_vectors
+from .vibration import body_displacement, modal_coordinates, mode_vectors
 
 TRANSIENT_MODES = 4        # normal modes whose ringing the rule follows
 TIP_PHASE = 0.02           # allowed ε_i / ζ_i at a_i = S [-]
-TRANSIENT_FLOOR = 1e-8     # tip amplitude below which a mode's ringing is ignored [m]
+TRANSIENT_FLOOR = 1e-10    # tip amplitude below which a mode's ringing is ignored [m]
 TRANSIENT_MAX_STEPS = 64   # internal steps per communication step the rule may ask for
 
 
@@ -78,7 +81,7 @@ class TransientMonitor:
     def __init__(self, p, ops, mass, gravity_load, beta: float, basis):
         self.p, self.ops, self.M, self.f_grav, self.beta = p, ops, mass, gravity_load, beta
         self._basis = basis
-        self.active = beta > 0.0 and cantilever_frequency(p) <= GATE_OMEGA
+        self.active = beta > 0.0
 
     @functools.cached_property
     def _modes(self) -> list:
