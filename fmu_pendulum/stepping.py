@@ -86,7 +86,13 @@ def check_initial(theta0, omega0) -> tuple[float, float]:
 def internal_steps(H: float, dt_max: float, omega: float, alpha: float,
                    dtheta_max: float = DTHETA_MAX, Mz: float = 0.0) -> int:
     """Number of equal internal steps for a communication step H [s] (module docstring)."""
-    peak_rate = max(abs(omega), abs(omega + alpha * H))
+    return steps_at_rate(H, dt_max, max(abs(omega), abs(omega + alpha * H)), dtheta_max, Mz)
+
+
+def steps_at_rate(H: float, dt_max: float, peak_rate: float, dtheta_max: float = DTHETA_MAX,
+                  Mz: float = 0.0) -> int:
+    """`internal_steps` from the step's peak rate max(|ω|, |ω + α H|) [rad/s], for a caller
+    that has it already."""
     steps = max(H / dt_max, peak_rate * H / dtheta_max)
     if not steps <= MAX_INTERNAL_STEPS:
         raise StepRefused(f"the step would need {steps:.3g} internal steps (the pendulum "

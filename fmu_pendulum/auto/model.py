@@ -222,7 +222,7 @@ class AutoPendulum:
     def advance(self, Mz: float, H: float, dt_max: float):
         """Advance by H [s] with the model the motion needs (module docstring); atomic."""
         Mz, H = check_inputs(Mz, H)
-        check_positive("dt_max", dt_max)
+        dt_max = check_positive("dt_max", dt_max)
         active, calm, offset = self._active, self._calm_since, self._offset
         n_events = len(self.events)
         # the reduced model rolls back without copies (`ReducedPendulum.checkpoint`); a step that
@@ -243,8 +243,9 @@ class AutoPendulum:
         if self._active == "reduced":
             red = self.models["reduced"]
             rate = self._peak_rate(Mz, H)
-            used = 1.0 - red.validity_margin(rate, Mz)
-            expected = self._reduced_expected(red, rate, Mz)
+            margin, eps = red.margin_and_ratio(rate, Mz)
+            used = 1.0 - margin
+            expected = self._reduced_expected(red, eps)
             if used > HANDOVER:
                 self._to_full(f"the step (peak spin rate {rate:.4g} rad/s, Mz {Mz:.4g} N m) "
                               f"would use {used:.2g} of the reduced model's validated range "
@@ -255,7 +256,7 @@ class AutoPendulum:
                               f"{HANDOVER:g} of theta_tol = {self.theta_tol:g} rad)")
             else:
                 try:
-                    red.advance(Mz, H, dt_max)
+                    red.advance_at(Mz, H, dt_max, rate)
                 except StepFailure as e:
                     self._to_full(f"reduced step failed ({e.kind}: {e})")
         if self._active == "full":
@@ -264,12 +265,11 @@ class AutoPendulum:
         elif self._active == "rigid":
             self.models["rigid"].advance(Mz, H, dt_max)
 
-    def _reduced_expected(self, red, rate: float, Mz: float) -> float:
+    def _reduced_expected(self, red, eps: float) -> float:
         """The run's error estimate at the horizon if the reduced model kept this step's
-        deflection ratio from now on [rad]."""
+        deflection ratio eps (`ReducedPendulum.margin_and_ratio`) from now on [rad]."""
         left = max(self.accuracy.horizon - red.t, 0.0)
-        return self._offset + red.error_estimate + left * error_rate(
-            red.deflection_ratio(rate, Mz))
+        return self._offset + red.error_estimate + left * error_rate(eps)
 
     def _peak_rate(self, Mz: float, H: float) -> float:
         m = self.models[self._active]

@@ -94,8 +94,8 @@ class Scratch:
 
 
 class StrangFlows:
-    """The sub-flows of `model.ReducedPendulum`'s step (module docstring); the model provides
-    `_scratch` (`Scratch`)."""
+    """The sub-flows of `model.ReducedPendulum`'s step (module docstring) and the moment and work
+    of the drive; the model provides `_scratch` (`Scratch`)."""
 
     @staticmethod
     def _schedule(coeffs, n, h):
@@ -200,6 +200,20 @@ class StrangFlows:
         # p frozen: q̇ = p + ω G q follows the new rate
         np.add(u, np.multiply(gx, (L - c) * iJ - om0, out=sc.t), out=u)
         return th, L, aq
+
+    def _torque_coefficients(self, kx, ky, cxq, cyq, tqq, jqq, Mz):
+        """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m] from
+        qᵀK_x q, qᵀK_y q, c_x·q, c_y·q, t_q·q, j_q·q."""
+        Sx, Sy = self._gx + cxq - 0.5 * kx, self._gy + cyq - 0.5 * ky
+        if self.p.follower:
+            return Mz, Sx, -Sy
+        return 0.0, Sx + Mz * (1.0 - jqq), -Sy - Mz * tqq
+
+    @staticmethod
+    def _dead_potential(th, P, Mz) -> float:
+        """Potential of the fixed-direction drive traction, −Mz f_tᵀ R(θ)(X + Φq) [J]."""
+        tqq, jqq = P[4], P[5]
+        return -Mz * (math.sin(th) * (1.0 - jqq) + math.cos(th) * tqq)
 
     def _verlet(self, th, L, T0, Pc, Ps, c, iJ, om0, h):
         """θ, L after h of L̇ = T₀ + P_c cos θ + P_s sin θ, θ̇ = (L − c)/J by the composition."""

@@ -52,7 +52,7 @@ from ..body.outputs import ElasticOutputs
 from ..accuracy import Accuracy
 from ..params import PendulumParams
 from ..rigid import RigidProperties
-from ..stepping import SteppedModel, check_initial, check_inputs, check_positive, internal_steps
+from ..stepping import SteppedModel, check_initial, check_inputs, check_positive, steps_at_rate
 from .bases import BasisCache
 from .flows import ReducedStepFailure, Scratch, StrangFlows
 from .stiffening import stretch_stiffness
@@ -329,7 +329,14 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         (with `rigid_alpha`), landing on t + H; atomic."""
         Mz, H = check_inputs(Mz, H)
         dt_max = check_positive("dt_max", dt_max)
-        n = internal_steps(H, dt_max, self._om, self.rigid_alpha(Mz), self.dtheta_max, Mz)
+        om = self._om
+        self.advance_at(Mz, H, dt_max, max(abs(om), abs(om + self.rigid_alpha(Mz) * H)))
+
+    def advance_at(self, Mz: float, H: float, dt_max: float, peak_rate: float):
+        """`advance` for a caller that has checked Mz [N m], H [s] and dt_max [s]
+        (`stepping.check_inputs`, `stepping.check_positive`) and has the step's peak rate
+        max(|ω|, |ω + α H|) [rad/s] (α: `rigid_alpha`), as fidelity auto does."""
+        n = steps_at_rate(H, dt_max, peak_rate, self.dtheta_max, Mz)
         self._atomic(Mz, H / n, n, self._t + H)
 
     def rigid_alpha(self, Mz: float) -> float:
@@ -375,26 +382,13 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         # the body-frame elasticity is linearized: its measured error grows with the deflection
         # ratio ε and with ω/Ω₁ (`validity`); beyond the validated range the step is refused
         omega = L1 / self._I0
-        if self.validity_margin(omega, Mz) < 0.0:
+        margin, eps = self.margin_and_ratio(omega, Mz)
+        if margin < 0.0:
             raise ReducedStepFailure(
                 f"spin rate {omega:.4g} rad/s with Mz = {Mz:.4g} N m: deflection ratio "
-                f"{self.deflection_ratio(omega, Mz):.3g} (limit {self.deflection_limit:.3g}) or "
+                f"{eps:.3g} (limit {self.deflection_limit:.3g}) or "
                 f"|ω| above {self.spin_fraction} of the first elastic frequency "
                 f"({self._Om[0]:.4g} rad/s), outside the validated range of the reduced model")
         self._commit(self._t + dt, th1, L1, qv, Mz, work, self._diss + dissipated, P,
-                     self._est + dt * error_rate(self.deflection_ratio(omega, Mz)))
+                     self._est + dt * error_rate(eps))
         self.stats["steps"] += 1
-
-    def _torque_coefficients(self, kx, ky, cxq, cyq, tqq, jqq, Mz):
-        """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m] from
-        qᵀK_x q, qᵀK_y q, c_x·q, c_y·q, t_q·q, j_q·q."""
-        Sx, Sy = self._gx + cxq - 0.5 * kx, self._gy + cyq - 0.5 * ky
-        if self.p.follower:
-            return Mz, Sx, -Sy
-        return 0.0, Sx + Mz * (1.0 - jqq), -Sy - Mz * tqq
-
-    @staticmethod
-    def _dead_potential(th, P, Mz) -> float:
-        """Potential of the fixed-direction drive traction, −Mz f_tᵀ R(θ)(X + Φq) [J]."""
-        tqq, jqq = P[4], P[5]
-        return -Mz * (math.sin(th) * (1.0 - jqq) + math.cos(th) * tqq)

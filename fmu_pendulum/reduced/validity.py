@@ -93,8 +93,12 @@ class ValidityRange:
         """1 − ε/deflection_limit and 1 − |ω|/spin_limit, the smaller: > 0 inside the validated
         range, 0 at its edge (where the step is refused)."""
         om = self.omega if omega is None else omega
-        mz = self._Mz if Mz is None else Mz
-        eps = self.static_deflection_ratio + om * om * self._defl_c \
-            + W_DRIVE * abs(mz) * self._defl_t       # deflection_ratio, inline (once per step)
-        return min(1.0 - eps / self.deflection_limit,
-                   1.0 - abs(om) / (self.spin_fraction * self._Om1))
+        return self.margin_and_ratio(om, self._Mz if Mz is None else Mz)[0]
+
+    def margin_and_ratio(self, omega: float, Mz: float) -> tuple:
+        """(`validity_margin`, `deflection_ratio`) at the spin rate omega [rad/s] and torque Mz
+        [N m], for a caller that needs both (every step does)."""
+        eps = self.static_deflection_ratio + omega * omega * self._defl_c \
+            + W_DRIVE * abs(Mz) * self._defl_t       # deflection_ratio, inline
+        return (min(1.0 - eps / self.deflection_limit,
+                    1.0 - abs(omega) / (self.spin_fraction * self._Om1)), eps)
