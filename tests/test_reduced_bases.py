@@ -32,7 +32,8 @@ def test_the_neglected_coupling_is_within_the_bound(steel):
     ‖E‖₂ ≤ b and K's eigenvalues are within b²/(δ − 2b) of the cell's λ̃ (Kato–Temple), b and δ
     from the cell's bound at that point (bases.py), up to the round-off of forming K (1e-14 ‖K‖)."""
     bases, m, rng = steel._bases, steel.m, np.random.default_rng(0)
-    cell, (om2_g, s_g, c_g), _ = bases._grid_cell((1, 1))
+    cell = bases._grid_cell((1, 1))[0]
+    om2_g, s_g, c_g = cell.ref
     th_g = math.atan2(s_g, c_g)
     r, nc, nx, ny, dc, dx, dy, gap = cell.bound
     checked = 0

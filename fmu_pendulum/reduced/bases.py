@@ -185,16 +185,16 @@ class BasisCache:
             entry = self._cells.get(k)
             if entry is None:
                 entry = self._grid_cell(k)
-            cell, (o, sg, cg), (a0, a1, a2, R) = entry
+            cell, o, sg, cg, a0, a1, a2, R = entry
             if a0 * abs(om2 - o) + a1 * abs(s - sg) + a2 * abs(c - cg) <= R:
                 return cell
         return self._build(om2, s, c)
 
     def _grid_cell(self, k: tuple) -> tuple:
-        """(cell, its reference point, its admission) of the grid point k = (i_θ, i_ω²)."""
+        """(cell, *its reference point, *its admission) of the grid point k = (i_θ, i_ω²)."""
         if len(self._cells) >= MAX_CACHED:
             self._cells.pop(next(iter(self._cells)))
         th_g, om2_g = k[0] * self.d_theta, k[1] * self.d_om2 if k[1] else 0.0
         cell = self._build(om2_g, math.sin(th_g), math.cos(th_g), exact=False)
-        self._cells[k] = entry = (cell, cell.ref, cell.admission(self.tolerance))
+        self._cells[k] = entry = (cell, *cell.ref, *cell.admission(self.tolerance))
         return entry

@@ -73,8 +73,9 @@ def damped_propagators(lam: np.ndarray, c: np.ndarray, tau: float):
 
 class Scratch:
     """Work arrays of one model's step for m elastic coordinates, with the views the step reads:
-    every use overwrites them entirely, so they carry nothing from one step to the next (numpy's
-    per-array overhead is most of a step's cost at this size)."""
+    every use overwrites them entirely (but the real part of `arg`, +0 throughout), so they carry
+    nothing from one step to the next (numpy's per-array overhead is most of a step's cost at
+    this size)."""
 
     def __init__(self, m: int):
         self.ell = np.empty(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)
@@ -84,10 +85,14 @@ class Scratch:
         self.qs, self.w, self.t = np.empty(m), np.empty(m), np.empty(m)
         self.z, self.e = np.empty(m, complex), np.empty(m, complex)
         self.zr, self.zi = self.z.real, self.z.imag
+        # −iwτ: only its imaginary part is written, the real part stays +0 (exp of it is 1)
+        self.arg = np.zeros(m, complex)
+        self.arg_i = self.arg.imag
         self.bx = np.empty(5 * m + 5)   # `bases.EigenCell.B` x: Gx, quadratic forms, lin
         self.gx, self.blin = self.bx[:m], self.bx[5 * m:]
         self.bquad = self.bx[m:5 * m].reshape(4, m)
         self.bq, self.quad = np.empty(m + 5), np.empty(4)
+        self.bq_head, self.bq_lin = self.bq[:m], self.bq[m:]
         # [x; u] in the eigenbasis: entering, after the first and after the second half step
         self.X0, self.X1, self.X2 = np.empty((2, m)), np.empty((2, m)), np.empty((2, m))
         (self.x0, self.u0), (self.x1, self.u1), (self.x2, self.u2) = self.X0, self.X1, self.X2
@@ -155,7 +160,8 @@ class StrangFlows:
             return dissipated
         # undamped: (x − q_s) + i u/w turns by e^(−iwτ) (w² = λ), the exact oscillator flow
         w, z, zr, zi, e = np.sqrt(lam, out=sc.w), sc.z, sc.zr, sc.zi, sc.e
-        np.exp(np.multiply(w, -1j * tau, out=e), out=e)
+        np.multiply(w, -tau, out=sc.arg_i)
+        np.exp(sc.arg, out=e)
         np.subtract(x, qs, out=zr)
         np.divide(u, w, out=zi)
         np.multiply(z, e, out=z)
@@ -219,12 +225,16 @@ class StrangFlows:
         """θ, L after h of L̇ = T₀ + P_c cos θ + P_s sin θ, θ̇ = (L − c)/J by the composition."""
         # the moment varies with the pendulum frequency and, spinning, with the rate itself
         rate = max(math.sqrt((abs(Pc) + abs(Ps)) * iJ), abs(om0))
-        if not rate * h <= _ETA4 * MAX_RIGID_STAGES:
+        turn = rate * h
+        if not turn <= _ETA4 * MAX_RIGID_STAGES:
             raise ReducedStepFailure(f"rate {rate:.3g} rad/s over h = {h!r} s would need "
                                      f"more than {MAX_RIGID_STAGES} rigid sub-steps")
-        n4 = max(1, math.ceil(rate * h / _ETA4))
-        n8 = max(1, math.ceil(rate * h / _ETA8))
-        key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)
+        if turn <= _ETA4:           # the common case: what the rule below gives, n4 = n8 = 1
+            key = (4, 1, h)
+        else:
+            n4 = max(1, math.ceil(turn / _ETA4))
+            n8 = max(1, math.ceil(turn / _ETA8))
+            key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)
         sched = self._schedules.get(key)
         if sched is None:
             if len(self._schedules) >= 16:

@@ -211,8 +211,9 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
     def _products(self, q) -> tuple:
         """(qᵀ(I − K_c)q, a·q, c_x·q, c_y·q, t_q·q, j_q·q): what ω, the drive's work and the next
         step need of q, a pure function of the state."""
-        Bq = np.dot(self._Bm, q, out=self._scratch.bq)
-        return (float(np.dot(Bq[: self.m], q)), *Bq[self.m:].tolist())
+        sc = self._scratch
+        np.dot(self._Bm, q, out=sc.bq)
+        return (float(np.dot(sc.bq_head, q)), *sc.bq_lin.tolist())
 
     def _inertia_of(self, P) -> float:
         """I(q) of `_inertia` from the products P of q."""
