@@ -241,35 +241,37 @@ class AutoPendulum:
 
     def _advance(self, Mz, H, dt_max):
         if self._active == "reduced":
-            red = self.models["reduced"]
-            rate = self._peak_rate(Mz, H)
-            margin, eps = red.margin_and_ratio(rate, Mz)
-            used = 1.0 - margin
-            expected = self._reduced_expected(red, eps)
-            if used > HANDOVER:
-                self._to_full(f"the step (peak spin rate {rate:.4g} rad/s, Mz {Mz:.4g} N m) "
-                              f"would use {used:.2g} of the reduced model's validated range "
-                              f"(limit {HANDOVER:g}; spin limit {red.spin_limit:.4g} rad/s)")
-            elif expected > HANDOVER * self.theta_tol:
-                self._to_full(f"the reduced model's error estimate would reach {expected:.3g} "
-                              f"rad over the horizon at this step's deflection (limit "
-                              f"{HANDOVER:g} of theta_tol = {self.theta_tol:g} rad)")
-            else:
-                try:
-                    red.advance_at(Mz, H, dt_max, rate)
-                except StepFailure as e:
-                    self._to_full(f"reduced step failed ({e.kind}: {e})")
+            self._advance_reduced(Mz, H, dt_max)
         if self._active == "full":
             self.models["full"].advance(Mz, H, dt_max)
             self._maybe_hand_back(Mz, H)
         elif self._active == "rigid":
             self.models["rigid"].advance(Mz, H, dt_max)
 
-    def _reduced_expected(self, red, eps: float) -> float:
-        """The run's error estimate at the horizon if the reduced model kept this step's
-        deflection ratio eps (`ReducedPendulum.margin_and_ratio`) from now on [rad]."""
-        left = max(self.accuracy.horizon - red.t, 0.0)
-        return self._offset + red.error_estimate + left * error_rate(eps)
+    def _advance_reduced(self, Mz, H, dt_max):
+        """The reduced model's step, or the hand-over to full before or after it (module
+        docstring); the peak rate is `_peak_rate`'s, inline (every step), and the expected
+        estimate is the run's at the horizon if the step's deflection ratio held from now on."""
+        red = self.models["reduced"]
+        om = red.omega
+        rate = max(abs(om), abs(om + red.rigid_alpha(Mz) * H))
+        margin, eps = red.margin_and_ratio(rate, Mz)
+        used = 1.0 - margin
+        expected = self._offset + red.error_estimate \
+            + max(self.accuracy.horizon - red.t, 0.0) * error_rate(eps)
+        if used > HANDOVER:
+            self._to_full(f"the step (peak spin rate {rate:.4g} rad/s, Mz {Mz:.4g} N m) "
+                          f"would use {used:.2g} of the reduced model's validated range "
+                          f"(limit {HANDOVER:g}; spin limit {red.spin_limit:.4g} rad/s)")
+        elif expected > HANDOVER * self.theta_tol:
+            self._to_full(f"the reduced model's error estimate would reach {expected:.3g} "
+                          f"rad over the horizon at this step's deflection (limit "
+                          f"{HANDOVER:g} of theta_tol = {self.theta_tol:g} rad)")
+        else:
+            try:
+                red.advance_at(Mz, H, dt_max, rate)
+            except StepFailure as e:
+                self._to_full(f"reduced step failed ({e.kind}: {e})")
 
     def _peak_rate(self, Mz: float, H: float) -> float:
         m = self.models[self._active]

@@ -229,12 +229,9 @@ class StrangFlows:
         if not turn <= _ETA4 * MAX_RIGID_STAGES:
             raise ReducedStepFailure(f"rate {rate:.3g} rad/s over h = {h!r} s would need "
                                      f"more than {MAX_RIGID_STAGES} rigid sub-steps")
-        if turn <= _ETA4:           # the common case: what the rule below gives, n4 = n8 = 1
-            key = (4, 1, h)
-        else:
-            n4 = max(1, math.ceil(turn / _ETA4))
-            n8 = max(1, math.ceil(turn / _ETA8))
-            key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)
+        n4 = max(1, math.ceil(turn / _ETA4))
+        n8 = max(1, math.ceil(turn / _ETA8))
+        key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)
         sched = self._schedules.get(key)
         if sched is None:
             if len(self._schedules) >= 16:

@@ -206,7 +206,7 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         self._q, self._v = qv[0], qv[1]
         self._Mz, self._work, self._diss, self._P = Mz, work, dissipated, P
         self._est = estimate
-        self._om = L / self._inertia_of(P)
+        self._om = L / (self._I0 + 2.0 * P[1] + P[0])     # `_inertia_of`, inline (every step)
 
     def _products(self, q) -> tuple:
         """(qᵀ(I − K_c)q, a·q, c_x·q, c_y·q, t_q·q, j_q·q): what ω, the drive's work and the next
