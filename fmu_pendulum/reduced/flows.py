@@ -73,13 +73,17 @@ def damped_propagators(lam: np.ndarray, c: np.ndarray, tau: float):
 
 class Scratch:
     """Work arrays of one model's step for m elastic coordinates, with the views the step reads:
-    every use overwrites them entirely (but the real part of `arg`, +0 throughout), so they carry
-    nothing from one step to the next (numpy's per-array overhead is most of a step's cost at
+    every use overwrites them entirely (but the constant entries of `ell` and the real part of
+    `arg`, +0 throughout), so they carry nothing from one step to the next (numpy's per-array overhead is most of a step's cost at
     this size)."""
 
     def __init__(self, m: int):
-        self.ell = np.empty(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)
+        self.ell = np.zeros(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)
+        self.ell[0] = 1.0               # stays (and Mz_s stays 0 for a follower drive)
         self.ell_u = self.ell[6:]
+        # a scalar factor as a 0-d array, written right before the product that reads it: numpy
+        # multiplies by it sooner than by a Python float
+        self.k = np.empty(())
         self.lf = np.empty(2 * m)       # [λ̃; modal force]
         self.lam, self.force = self.lf[:m], self.lf[m:]
         self.qs, self.w, self.t = np.empty(m), np.empty(m), np.empty(m)
@@ -143,9 +147,14 @@ class StrangFlows:
         ω = L/(I₀ + 2aᵀq) (with L/I₀ the tip error on very_soft grows from 11 to 13 %)."""
         sc = self._scratch
         # [λ̃; Vᵀ(F + 2ωGq̇)] in one product (`bases.EigenCell.LF`)
-        sc.ell[:6] = (1.0, om * om, s, c, Mz, 0.0) if self.p.follower else \
-            (1.0, om * om, s, c, Mz * c, Mz * s)
-        np.multiply(u, 2.0 * om, out=sc.ell_u)
+        ell, k = sc.ell, sc.k
+        ell[1], ell[2], ell[3] = om * om, s, c
+        if self.p.follower:
+            ell[4] = Mz
+        else:
+            ell[4], ell[5] = Mz * c, Mz * s
+        k[()] = 2.0 * om
+        np.multiply(u, k, out=sc.ell_u)
         np.dot(cell.LF, sc.ell, out=sc.lf)
         lam = sc.lam
         if not lam[0] > 0.0:
@@ -160,7 +169,8 @@ class StrangFlows:
             return dissipated
         # undamped: (x − q_s) + i u/w turns by e^(−iwτ) (w² = λ), the exact oscillator flow
         w, z, zr, zi, e = np.sqrt(lam, out=sc.w), sc.z, sc.zr, sc.zi, sc.e
-        np.multiply(w, -tau, out=sc.arg_i)
+        k[()] = -tau
+        np.multiply(w, k, out=sc.arg_i)
         np.exp(sc.arg, out=e)
         np.subtract(x, qs, out=zr)
         np.divide(u, w, out=zi)
@@ -204,7 +214,9 @@ class StrangFlows:
         else:
             th, L = self._verlet(th, L, T0, Pc, Ps, c, iJ, om0, h)
         # p frozen: q̇ = p + ω G q follows the new rate
-        np.add(u, np.multiply(gx, (L - c) * iJ - om0, out=sc.t), out=u)
+        k = sc.k
+        k[()] = (L - c) * iJ - om0
+        np.add(u, np.multiply(gx, k, out=sc.t), out=u)
         return th, L, aq
 
     def _torque_coefficients(self, kx, ky, cxq, cyq, tqq, jqq, Mz):
