@@ -73,29 +73,38 @@ def damped_propagators(lam: np.ndarray, c: np.ndarray, tau: float):
 
 class Scratch:
     """Work arrays of one model's step for m elastic coordinates, with the views the step reads:
-    every use overwrites them entirely, so they carry nothing from one step to the next (numpy's
-    per-array overhead is most of a step's cost at this size)."""
+    every use overwrites them entirely (but the constant entries of `ell` and the real part of
+    `arg`, +0 throughout), so they carry nothing from one step to the next (numpy's per-array overhead is most of a step's cost at
+    this size)."""
 
     def __init__(self, m: int):
-        self.ell = np.empty(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)
+        self.ell = np.zeros(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)
+        self.ell[0] = 1.0               # stays (and Mz_s stays 0 for a follower drive)
         self.ell_u = self.ell[6:]
+        # a scalar factor as a 0-d array, written right before the product that reads it: numpy
+        # multiplies by it sooner than by a Python float
+        self.k = np.empty(())
         self.lf = np.empty(2 * m)       # [λ̃; modal force]
         self.lam, self.force = self.lf[:m], self.lf[m:]
         self.qs, self.w, self.t = np.empty(m), np.empty(m), np.empty(m)
         self.z, self.e = np.empty(m, complex), np.empty(m, complex)
         self.zr, self.zi = self.z.real, self.z.imag
+        # −iwτ: only its imaginary part is written, the real part stays +0 (exp of it is 1)
+        self.arg = np.zeros(m, complex)
+        self.arg_i = self.arg.imag
         self.bx = np.empty(5 * m + 5)   # `bases.EigenCell.B` x: Gx, quadratic forms, lin
         self.gx, self.blin = self.bx[:m], self.bx[5 * m:]
         self.bquad = self.bx[m:5 * m].reshape(4, m)
         self.bq, self.quad = np.empty(m + 5), np.empty(4)
+        self.bq_head, self.bq_lin = self.bq[:m], self.bq[m:]
         # [x; u] in the eigenbasis: entering, after the first and after the second half step
         self.X0, self.X1, self.X2 = np.empty((2, m)), np.empty((2, m)), np.empty((2, m))
         (self.x0, self.u0), (self.x1, self.u1), (self.x2, self.u2) = self.X0, self.X1, self.X2
 
 
 class StrangFlows:
-    """The sub-flows of `model.ReducedPendulum`'s step (module docstring); the model provides
-    `_scratch` (`Scratch`)."""
+    """The sub-flows of `model.ReducedPendulum`'s step (module docstring) and the moment and work
+    of the drive; the model provides `_scratch` (`Scratch`)."""
 
     @staticmethod
     def _schedule(coeffs, n, h):
@@ -138,9 +147,14 @@ class StrangFlows:
         ω = L/(I₀ + 2aᵀq) (with L/I₀ the tip error on very_soft grows from 11 to 13 %)."""
         sc = self._scratch
         # [λ̃; Vᵀ(F + 2ωGq̇)] in one product (`bases.EigenCell.LF`)
-        sc.ell[:6] = (1.0, om * om, s, c, Mz, 0.0) if self.p.follower else \
-            (1.0, om * om, s, c, Mz * c, Mz * s)
-        np.multiply(u, 2.0 * om, out=sc.ell_u)
+        ell, k = sc.ell, sc.k
+        ell[1], ell[2], ell[3] = om * om, s, c
+        if self.p.follower:
+            ell[4] = Mz
+        else:
+            ell[4], ell[5] = Mz * c, Mz * s
+        k[()] = 2.0 * om
+        np.multiply(u, k, out=sc.ell_u)
         np.dot(cell.LF, sc.ell, out=sc.lf)
         lam = sc.lam
         if not lam[0] > 0.0:
@@ -155,7 +169,9 @@ class StrangFlows:
             return dissipated
         # undamped: (x − q_s) + i u/w turns by e^(−iwτ) (w² = λ), the exact oscillator flow
         w, z, zr, zi, e = np.sqrt(lam, out=sc.w), sc.z, sc.zr, sc.zi, sc.e
-        np.exp(np.multiply(w, -1j * tau, out=e), out=e)
+        k[()] = -tau
+        np.multiply(w, k, out=sc.arg_i)
+        np.exp(sc.arg, out=e)
         np.subtract(x, qs, out=zr)
         np.divide(u, w, out=zi)
         np.multiply(z, e, out=z)
@@ -198,18 +214,35 @@ class StrangFlows:
         else:
             th, L = self._verlet(th, L, T0, Pc, Ps, c, iJ, om0, h)
         # p frozen: q̇ = p + ω G q follows the new rate
-        np.add(u, np.multiply(gx, (L - c) * iJ - om0, out=sc.t), out=u)
+        k = sc.k
+        k[()] = (L - c) * iJ - om0
+        np.add(u, np.multiply(gx, k, out=sc.t), out=u)
         return th, L, aq
+
+    def _torque_coefficients(self, kx, ky, cxq, cyq, tqq, jqq, Mz):
+        """Moment about the pivot τ(θ) = T₀ + P_c cos θ + P_s sin θ for frozen q [N m] from
+        qᵀK_x q, qᵀK_y q, c_x·q, c_y·q, t_q·q, j_q·q."""
+        Sx, Sy = self._gx + cxq - 0.5 * kx, self._gy + cyq - 0.5 * ky
+        if self.p.follower:
+            return Mz, Sx, -Sy
+        return 0.0, Sx + Mz * (1.0 - jqq), -Sy - Mz * tqq
+
+    @staticmethod
+    def _dead_potential(th, P, Mz) -> float:
+        """Potential of the fixed-direction drive traction, −Mz f_tᵀ R(θ)(X + Φq) [J]."""
+        tqq, jqq = P[4], P[5]
+        return -Mz * (math.sin(th) * (1.0 - jqq) + math.cos(th) * tqq)
 
     def _verlet(self, th, L, T0, Pc, Ps, c, iJ, om0, h):
         """θ, L after h of L̇ = T₀ + P_c cos θ + P_s sin θ, θ̇ = (L − c)/J by the composition."""
         # the moment varies with the pendulum frequency and, spinning, with the rate itself
         rate = max(math.sqrt((abs(Pc) + abs(Ps)) * iJ), abs(om0))
-        if not rate * h <= _ETA4 * MAX_RIGID_STAGES:
+        turn = rate * h
+        if not turn <= _ETA4 * MAX_RIGID_STAGES:
             raise ReducedStepFailure(f"rate {rate:.3g} rad/s over h = {h!r} s would need "
                                      f"more than {MAX_RIGID_STAGES} rigid sub-steps")
-        n4 = max(1, math.ceil(rate * h / _ETA4))
-        n8 = max(1, math.ceil(rate * h / _ETA8))
+        n4 = max(1, math.ceil(turn / _ETA4))
+        n8 = max(1, math.ceil(turn / _ETA8))
         key = (4, n4, h) if 3 * n4 <= 15 * n8 else (8, n8, h)
         sched = self._schedules.get(key)
         if sched is None:
