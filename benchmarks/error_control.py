@@ -10,8 +10,8 @@ auto and full at the FMU's defaults (H = 0.01 s, dt_max 0.04, scheme auto, the h
 scene's length). Per run, in a fresh process: whether it completed or was refused (and why), the
 largest |θ − θ_ref| against the converged reference over the steps it took, its final
 error_estimate, and the wall time. The reference: the twice-finer mesh with small internal
-steps (`reference_settings`), no error control. Verdicts: "ok" when refused or within
-theta_tol; "bounds" when the estimate is at least the true error; "within 10x" when it bounds
+steps (`reference_settings`), no error control. Verdicts: "ok" when every step it returned OK
+(all of a completed run, those before a refusal) is within theta_tol; "bounds" when the estimate is at least the true error; "within 10x" when it bounds
 it and is at most ten times it (the true error floored at 1e-9 rad), as issue 22 asks. Writes
 benchmarks/results/error_control.{md,csv} and the references to error_control_references.json.
 """
@@ -99,7 +99,8 @@ def verdict(run: dict, ref, tol: float) -> dict:
     err = float(np.max(np.abs(th[:n] - np.asarray(ref["theta"][:n]))))
     est = run["estimate"]
     return dict(row, theta_err=err,
-                ok="ok" if (run["status"] != "completed" or err <= tol) else "WRONG OK",
+                ok="ok" if err <= tol else "WRONG OK" if run["status"] == "completed"
+                else "WRONG OK before the refusal",
                 bounds="yes" if est >= err else "no",
                 within_10x="yes" if err <= est <= 10 * max(err, FLOOR) else "no",
                 ratio=est / max(err, FLOOR))
@@ -143,8 +144,9 @@ def main(argv=None):
                   flush=True)
     info = seal(info, [h for h in hashes if h])
     write_csv(RESULTS / "error_control.csv", rows, info)
-    wrong = [r for r in rows if r.get("ok") == "WRONG OK"]
-    summary = [f"- runs: {len(rows)}; wrong OKs (completed beyond theta_tol): {len(wrong)}",
+    wrong = [r for r in rows if str(r.get("ok", "")).startswith("WRONG OK")]
+    summary = [f"- runs: {len(rows)}; wrong OKs (steps returned OK beyond theta_tol, completed "
+               f"or before a refusal): {len(wrong)}",
                f"- estimate bounds the error: "
                f"{sum(r.get('bounds') == 'yes' for r in rows)} of "
                f"{sum('bounds' in r for r in rows)}; within 10x: "
