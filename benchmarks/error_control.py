@@ -11,8 +11,9 @@ scene's length). Per run, in a fresh process: whether it completed or was refuse
 largest |θ − θ_ref| against the converged reference over the steps it took, its final
 error_estimate, and the wall time. The reference: the twice-finer mesh with small internal
 steps (`reference_settings`), no error control. Verdicts: "ok" when every step it returned OK
-(all of a completed run, those before a refusal) is within theta_tol; "bounds" when the estimate is at least the true error; "within 10x" when it bounds
-it and is at most ten times it (the true error floored at 1e-9 rad), as issue 22 asks. Writes
+(all of a completed run, those before a refusal) is within theta_tol; "bounds" when the
+estimate is at least the true error; "within 10x" when it bounds it and is at most ten times it
+(the true error floored at 1e-9 rad), as issue 22 asks. Writes
 benchmarks/results/error_control.{md,csv} and the references to error_control_references.json.
 """
 from __future__ import annotations
