@@ -64,8 +64,8 @@ class RigidProperties:
         composed with the stage fractions `gammas`. Per stage h the body turns by
         Δ = 2·atan(h ω̄ / 2) (the midpoint rule's rotation kinematics, fem.py's predictor) and
         ω₁ = ω₀ + h α_mid, where the loads act on the chord mid-point configuration, the body
-        turned by Δ/2 and shrunk by cos(Δ/2): gravity's moment is m g ℓ cos(Δ/2) sin(θ + Δ/2)
-        and the follower drive's M cos²(Δ/2) (its traction turns with the shrunk edge). The
+        turned by Δ/2 and shrunk by cos(Δ/2): gravity's moment is m g ℓ cos(Δ/2) sin(θ + Δ/2),
+        the follower drive's M (its amplitude is set to that moment, `body.operators`). The
         implicit Δ by fixed point (contraction h² k / 4, < 1e-3 at h = 0.02 on the steel
         default, so three sweeps reach round-off)."""
         k = self.mass * self.g * self.l_com / self.inertia
@@ -73,7 +73,7 @@ class RigidProperties:
 
         def rate(half):
             c = math.cos(half)
-            return omega + h * (a_drive * c * c - k * c * math.sin(theta + half))
+            return omega + h * (a_drive - k * c * math.sin(theta + half))
         for g in gammas:
             h = g * dt
             half = math.atan(0.5 * h * omega)

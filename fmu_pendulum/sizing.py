@@ -1,17 +1,16 @@
 """Local mesh sizes of the pendulum and an estimate of the problem size before meshing.
 
-Sizes [m] follow the physics rather than the tutorial's ratios: the rod is resolved by its
-width w = 2·r_rod (ROD_ACROSS isotropic elements across, at most maxh along, so the aspect ratio
-stays bounded), the hinge edge and the rod-head junction arc by HINGE_ACROSS segments, the two
-re-entrant rod-head corners by w/CORNER_ACROSS, the head by r_head/5 inside and r_head/20 on its
-circles (the tutorial's head). Every size scales with s = maxh / REF_MAXH, so one number refines
-or coarsens the whole mesh. The counts were chosen with the study
-`python -m benchmarks mesh_convergence`, which then found: on the slender rod the tip deflection against a
-twice-finer mesh is 10 % off without any junction refinement, 1.6 % with the corners at w/16,
-0.65 % at w/32 (0.39 % at w/64), for 4,746 / 5,172 / 5,512 / 5,814 dofs. The hinge edge's ends
-carry the largest drive traction (x/r_rod · n): on the soft body under ±2 N m (`soft_torque`, 1 s,
-suzuki4 at 0.00125 s) θ against the twice-finer mesh is 3.3e-4 rad off without their grading and
-3.7e-5 with it at w/32, for 4,778 dofs instead of 4,512.
+Sizes [m] follow the physics rather than the tutorial's ratios: the rod is resolved by its width w =
+2·r_rod (ROD_ACROSS isotropic elements across, at most maxh along, so the aspect ratio stays
+bounded), the hinge edge and the rod-head junction arc by HINGE_ACROSS segments, the two re-entrant
+rod-head corners by w/CORNER_ACROSS, the head by r_head/5 inside and r_head/20 on its circles (the
+tutorial's head). Every size scales with s = maxh / REF_MAXH, so one number refines or coarsens the
+whole mesh. The counts were chosen with the study `python -m benchmarks mesh_convergence`, which
+then found: on the slender rod the tip deflection against a twice-finer mesh is 10 % off without any
+junction refinement, 1.6 % with the corners at w/16, 0.65 % at w/32 (0.39 % at w/64), for 4,746 /
+5,172 / 5,512 / 5,814 dofs. The hinge edge's ends carry the largest drive traction (x/r_rod · n): on
+the soft body under ±2 N m (`soft_torque`, 1 s, suzuki4 at 0.00125 s) θ against the twice-finer mesh
+is 3.3e-4 rad off without their grading and 3.7e-5 with it at w/32, for 4,778 dofs instead of 4,512.
 """
 from __future__ import annotations
 

@@ -83,10 +83,16 @@ def check_initial(theta0, omega0) -> tuple[float, float]:
     return out[0], out[1]
 
 
+def peak_rate(omega: float, alpha: float, H: float) -> float:
+    """max(|ω|, |ω + α H|) [rad/s]: the fastest rate of a communication step H [s] that starts
+    at ω [rad/s] with the rigid acceleration α [rad/s²]."""
+    return max(abs(omega), abs(omega + alpha * H))
+
+
 def internal_steps(H: float, dt_max: float, omega: float, alpha: float,
                    dtheta_max: float = DTHETA_MAX, Mz: float = 0.0) -> int:
     """Number of equal internal steps for a communication step H [s] (module docstring)."""
-    return steps_at_rate(H, dt_max, max(abs(omega), abs(omega + alpha * H)), dtheta_max, Mz)
+    return steps_at_rate(H, dt_max, peak_rate(omega, alpha, H), dtheta_max, Mz)
 
 
 def steps_at_rate(H: float, dt_max: float, peak_rate: float, dtheta_max: float = DTHETA_MAX,

@@ -3,9 +3,11 @@
 The fixed traction p0·ω·N keeps its reference direction, so on a body turned by θ its moment is
 M·cos θ: it vanishes at 90° and brakes beyond (the tutorial's observation). The follower traction
 p0·ω·cof(F)·N turns with the hinge edge and keeps the full moment M.
-Measured (maxh 0.06, yoshida4, dt 0.01, 1.3 s): follower vs rigid ODE 2.4e-6 rad, fixed load vs
-I θ'' = M cos θ 1.1e-6 rad, follower vs fixed below 0.3 rad 8.4e-4 rad, final gap 1.12 rad. The
-bounds are ~1.8x these (the gap: 1/1.5 of it); they were 1e-4, 1e-4, 5e-3 and 0.5.
+Measured (maxh 0.06, scheme auto, dt 0.01, 1.3 s): follower vs rigid ODE 2.4e-6 rad, fixed load
+vs I θ'' = M cos θ 4.5e-6 rad (the step rules' rigid proxy has the follower's moment M, so the
+fixed load runs at the follower's step choice), follower vs fixed below 0.3 rad 8.4e-4 rad, final
+gap 1.12 rad. The bounds are ~1.8x these (the gap: 1/1.5 of it); they were 1e-4, 1e-4, 5e-3 and
+0.5.
 """
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -36,7 +38,7 @@ def test_follower_tracks_rigid_and_fixed_load_loses_torque():
     sol = solve_ivp(lambda _, y: (y[1], M * np.cos(y[0]) / inertia), (0, t[-1]), (0.0, 0.0),
                     t_eval=t, rtol=1e-11, atol=1e-12)
     print(f"fixed − M cos θ ODE {np.max(np.abs(th_x - sol.y[0])):.3e}")
-    assert np.max(np.abs(th_x - sol.y[0])) < 2.2e-6
+    assert np.max(np.abs(th_x - sol.y[0])) < 8e-6
 
     # below 90° the two nearly coincide, past 90° the fixed load brakes the pendulum
     early = th_f < 0.3
@@ -48,3 +50,17 @@ def test_follower_tracks_rigid_and_fixed_load_loses_torque():
     assert np.all(np.diff(om_x[k90 + 1:]) < 0)   # decelerating after passing 90°
     assert np.all(np.diff(om_f) > 0)             # the follower keeps accelerating
     assert th_f[-1] - th_x[-1] > 0.75
+
+
+def test_the_drive_applies_exactly_mz_on_a_deforming_body():
+    """On a soft body (E = 1e7) bending and stretching under the drive, gravity off, the
+    angular momentum gains Mz·t: the amplitude is set to the moment in the deformed midpoint
+    configuration. Measured |L − Mz t| / (Mz t) 5.2e-9 after 0.1 s; with the tutorial's
+    reference amplitude Mz / D it was 1.05e-3 (tip deflection 1.2 mm)."""
+    m = FullPendulum(PendulumParams(E=1e7, gravity=False, maxh=COARSE))
+    for _ in range(10):
+        m.advance(0.5, 0.01, 0.04)
+    assert np.abs(m.tip_deflection()) > 1e-4  # the body does deform
+    err = abs(m.angular_momentum() - 0.5 * m.t) / (0.5 * m.t)
+    print(f"|L - Mz t| / (Mz t) = {err:.3e}, tip {m.tip_deflection():.3e} m")
+    assert err < 2e-8

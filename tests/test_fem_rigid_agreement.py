@@ -5,19 +5,20 @@ The tutorial's Newmark start lags by α·dt/2·t (2.3e-2 rad after 1 s at dt 0.0
 only to first order in dt; the energy–momentum step has no acceleration state, so it has no lag
 and converges to second order (em2), and its Yoshida composition to fourth order.
 Measured on the coarse mesh (max |θ − θ_rigid|, rad):
-  torque  em2  0.01: 3.9e-4, 0.005: 9.6e-5 (×4.0);  yoshida4 0.02: 6.5e-6, 0.01: 5.5e-7 (×12)
+  torque  em2  0.01: 1.9e-4, 0.005: 4.8e-5 (×4.0);  yoshida4 0.02: 3.5e-6, 0.01: 3.4e-7 (×10)
   torque_gravity em2 0.01: 1.8e-4, 0.005: 4.5e-5 (×4.0); yoshida4 0.02: 9.8e-6, 0.01: 6.0e-7 (×16)
   swing   em2  0.01: 2.2e-3, 0.005: 5.5e-4 (×4.0);  yoshida4 0.02: 1.8e-4, 0.01: 1.2e-5 (×14)
 The ratio is checked at the largest pair of steps where the temporal error is still far above the
 ≈1e-6 rad elastic difference between the FEM and the rigid body (otherwise it would measure the
 physics, not the integrator).
-Re-measured 2026-12-15 (max |θ − θ_rigid| over the scene, rad; yoshida4 at 0.04/0.02/0.01):
-  torque 1.0e-4/6.5e-6/5.5e-7, torque_gravity 1.5e-4/9.8e-6/5.9e-7, swing 2.6e-3/1.8e-4/1.2e-5,
-  reduction per halving 11.9–16.4; em2 ratios 3.99–4.00 (θ and ω); default mesh (torque)
-  5.5e-7 rad, ω 1.8e-6 rad/s.
+Yoshida4 at 0.04/0.02/0.01 (max |θ − θ_rigid| over the scene, rad): torque 5.3e-5/3.5e-6/3.4e-7,
+  torque_gravity 1.5e-4/9.8e-6/6.0e-7, swing 2.6e-3/1.8e-4/1.2e-5, reduction per halving
+  10.1–16.4; em2 ratios 3.99–4.00 (θ, and ω with gravity). Without gravity the drive's moment is
+  exactly Mz at the midpoint configuration, so ω has no time error: em2 leaves 5.8e-7 / 5.6e-7
+  rad/s at 0.01 / 0.005 (the elastic difference; 7.7e-4 / 1.9e-4 with the tutorial's amplitude).
 These are deterministic discretization errors, so the bounds are ~1.8x the measured values (the
 issue's 1e-3 rad is kept as well) and the order checks ask for a reduction of 8 per halving for
-the 4th-order composition (measured ≥ 11.9) and 3.8 for em2 (measured ≥ 3.99).
+the 4th-order composition (measured ≥ 10.1) and 3.8 for em2 (measured ≥ 3.99).
 """
 import pytest
 
@@ -28,8 +29,9 @@ RATIO = 3.5    # error reduction when dt halves (issue 2); second order gives 4
 RATIO2 = 3.8   # em2, measured 3.99–4.00
 RATIO4 = 8.0   # yoshida4, measured 11.9–16.4
 # ~1.8x the measured max |θ − θ_rigid| [rad]
-YOSHIDA_DT01 = {"torque": 1e-6, "torque_gravity": 1.1e-6, "swing": 2.2e-5}
-EM2_DT01 = {"torque": 6e-4, "torque_gravity": 3e-4}   # measured 3.9e-4, 1.8e-4
+YOSHIDA_DT01 = {"torque": 6.2e-7, "torque_gravity": 1.1e-6, "swing": 2.2e-5}
+EM2_DT01 = {"torque": 3.5e-4, "torque_gravity": 3e-4}   # measured 1.9e-4, 1.8e-4
+OMEGA_FLOOR = 1.1e-6  # [rad/s] em2's ω error without gravity, measured 5.8e-7 (1.9x)
 EM2_SWING_DT005 = 9e-4                                # measured 5.5e-4
 
 
@@ -52,7 +54,10 @@ def test_second_order_scheme_has_no_lag(scene):
     print(f"{scene} em2: e1 {e1:.3e} e2 {e2:.3e} w1 {w1:.3e} w2 {w2:.3e}")
     assert e1 <= BOUND and e1 <= EM2_DT01[scene]
     assert e2 <= e1 / RATIO2
-    assert w2 <= w1 / RATIO2  # ω too: no half-step lag in the velocity either
+    if scene == "torque":  # the impulse M t arrives exactly: ω is at the elastic floor
+        assert max(w1, w2) <= OMEGA_FLOOR
+    else:
+        assert w2 <= w1 / RATIO2  # ω too: no half-step lag in the velocity either
 
 
 def test_second_order_scheme_swing_converges():

@@ -6,9 +6,9 @@ chord mid-point configuration). Measured on the coarse steel body, one em2 step,
 proxy / FEM against the exact rigid ODE:
   θ = 1, ω = 0.5, 0.3 N m, gravity, dt 0.02: 2.5e-8 / 1.6e-6 rad, 1.0e-7 / 4.7e-4 rad/s;
     dt 0.01: 5.1e-9 / 4.0e-7 rad, 1.2e-7 / 5.9e-5 rad/s;
-  θ = 0, ω = 5, 0.2 N m, no gravity, dt 0.02: 2.3e-6 / 8.5e-5 rad, 1.5e-6 / 2.3e-4 rad/s (the
-    follower drive's cos²(Δ/2) at the chord mid-point; without it the proxy missed all of the
-    ω error, and em2 steps at the start of a spin-up put the follower test 1.5e-5 rad off);
+  θ = 0, ω = 5, 0.2 N m, no gravity, dt 0.02: 2.3e-6 / 8.3e-5 rad, 1.5e-6 / 1.5e-6 rad/s (the
+    drive's moment is exactly Mz at the chord mid-point, so ω has no time error; the 1.5e-6 is
+    the elastic body's);
   so the proxy carries ≥ 97 % of the midpoint rule's error. Its own local error in ω drops
   8.0x per halving for em2 (third order) and ≥ 100x for Yoshida's composition.
 Bounds: the proxy within 10 % of the FEM step's error, the order ratios 7-9 and ≥ 25.
@@ -40,8 +40,11 @@ def test_the_rigid_proxy_reproduces_the_midpoint_steps_error(gravity, th0, om0, 
     exact = integrate(m.rigid, (th0, om0), Mz, dt)
     print(f"dt {dt}: FEM - proxy {m.theta - th:.3e} rad {m.omega - om:.3e} rad/s; "
           f"FEM - exact {m.theta - exact[0]:.3e} rad {m.omega - exact[1]:.3e} rad/s")
-    assert abs(m.omega - om) <= 0.1 * abs(m.omega - exact[1])
     assert abs(m.theta - th) <= 0.1 * abs(m.theta - exact[0])
+    if gravity:
+        assert abs(m.omega - om) <= 0.1 * abs(m.omega - exact[1])
+    else:  # the drive's moment is exactly Mz at the midpoint: ω has no time error to carry
+        assert abs(om - exact[1]) <= 1e-10 * abs(exact[1])
 
 
 def test_the_proxys_local_error_has_the_schemes_order(props):

@@ -71,26 +71,20 @@ def _spin_up(dt):
 
 def test_spin_up_energy_balance():
     """Under a constant follower torque the energy gained equals the work of the traction, and
-    the angular impulse M·t arrives with the scheme's fourth-order error."""
+    the angular impulse M·t arrives exactly: the traction's amplitude makes its moment about the
+    pivot M at the midpoint configuration where the step applies it."""
     m, e0 = _spin_up(0.01)
     e = m.energy()
     assert e["work"] > 40.0  # ≈ ½ (M t)² / I = 45 J, spun up to 45 rad/s
     print(f"spin-up: balance {abs(e['total'] - e0 - e['work']) / e['work']:.3e}")
-    # measured 2.2e-7 with the co-rotated Newton of 60f7f59 (2.3e-8 before: the same Newton
-    # tolerance, another converged iterate); requirement 1e-6
+    # measured 2.2e-7 with the co-rotated Newton; requirement 1e-6
     assert abs(e["total"] - e0 - e["work"]) <= 6.6e-7 * e["work"]
-    # the follower moment at the midpoint configuration is M cos²(Δθ/2): at 45 rad/s and
-    # dt 0.01 (Δθ ≈ 0.45 rad per step, Suzuki's composition) measured |L − M t|/(M t) = 4.0e-5
-    # (2.3e-3 with Yoshida's, before the auto scheme took Suzuki's above a turn of 0.06 rad)
-    d10 = abs(m.angular_momentum() - 2.0) / 2.0
-    m, _ = _spin_up(0.005)
-    d05 = abs(m.angular_momentum() - 2.0) / 2.0
-    print(f"spin-up: d10 {d10:.3e}, d05 {d05:.3e}, ratio {d10 / d05:.2f}")
-    assert d10 < 8e-5  # measured 3.97e-5
-    # fourth order gives 16 asymptotically; at these turns per step measured 9.6, also with the
-    # Newton iteration converged to 1e-12 m (9.61: the ratio is the scheme's, not the solver's);
-    # second order would give 4
-    assert d05 < d10 / 8
+    # measured |L − M t|/(M t) = 1.6e-8 at dt 0.01 and 8.2e-9 at 0.005 (the Newton tolerance);
+    # with the reference amplitude Mz / D the midpoint moment was M cos²(Δθ/2), 4.0e-5 here
+    for dt, run in ((0.01, m), (0.005, _spin_up(0.005)[0])):
+        d = abs(run.angular_momentum() - 2.0) / 2.0
+        print(f"spin-up: dt {dt}: |L - M t| / M t = {d:.3e}")
+        assert d < 5e-8
 
 
 def test_advance_refines_internal_steps_for_fast_rotation():

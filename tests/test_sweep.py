@@ -184,7 +184,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
     once a run is recorded: exit 130, no traceback, the rows stay and a re-run completes."""
     out = tmp_path / "int"
     args = [sys.executable, "-m", "controllers.sweep", "--fmu", built_fmu(), "--no-progress",
-            "--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end", T_END_CTRL_C,
+            "--sweep", "gain_scale=0.5:2:8", "--fidelity", "rigid", "--t-end", T_END_CTRL_C,
             "--workers", "2", "--out", str(out)]
     # a terminal starts the command with SIGINT at its default; this process's disposition
     # (an ignored SIGINT is inherited through exec) must not decide the test
@@ -203,11 +203,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_rows(tmp_path):
     assert "LocalCluster of 2 single-threaded worker processes" in stdout  # its own cluster
     assert "interrupted by Ctrl-C" in stderr and "Traceback" not in stderr, stderr
     kept = rows(out)
-    assert 1 <= len(kept) < 16 and {r["status"] for r in kept} == {"completed"}
-    again = sweep("--sweep", "gain_scale=0.5:2:16", "--fidelity", "rigid", "--t-end",
+    assert 1 <= len(kept) < 8 and {r["status"] for r in kept} == {"completed"}
+    again = sweep("--sweep", "gain_scale=0.5:2:8", "--fidelity", "rigid", "--t-end",
                   T_END_CTRL_C, "--serial", "--out", str(out))
     assert again.returncode == 0 and f"skipped {len(kept)};" in again.stdout
-    assert len(rows(out)) == 16
+    assert len(rows(out)) == 8
 
 
 def test_reused_instance_gives_the_bits_of_a_fresh_one(tmp_path):

@@ -40,7 +40,7 @@ from ..errors import StepFailure
 from ..full.accuracy import choose_mesh
 from ..params import PendulumParams
 from ..reduced.validity import TooSoftForReduced, error_rate
-from ..stepping import check_initial, check_inputs, check_positive
+from ..stepping import check_initial, check_inputs, check_positive, peak_rate
 from .handover import reduced_fields, reduced_state
 
 HANDOVER = 0.8      # reduced → full above this share of the reduced model's validated range
@@ -256,15 +256,12 @@ class AutoPendulum:
 
     def _advance_reduced(self, Mz, H, dt_max):
         """The reduced model's step, or the hand-over to full before or after it (module
-        docstring); the peak rate is `_peak_rate`'s, inline (every step), and the expected
-        estimate is the run's at the horizon if the step's deflection ratio held from now on."""
+        docstring)."""
         red = self.models["reduced"]
-        om = red.omega
-        rate = max(abs(om), abs(om + red.rigid_alpha(Mz) * H))
+        rate = peak_rate(red.omega, red.rigid_alpha(Mz), H)
         margin, eps = red.margin_and_ratio(rate, Mz)
         used = 1.0 - margin
-        expected = self._offset + red.error_estimate \
-            + max(self.accuracy.horizon - red.t, 0.0) * error_rate(eps)
+        expected = self._expected(red.error_estimate, red.t, eps)
         if used > HANDOVER:
             self._to_full(f"the step (peak spin rate {rate:.4g} rad/s, Mz {Mz:.4g} N m) "
                           f"would use {used:.2g} of the reduced model's validated range "
@@ -284,7 +281,13 @@ class AutoPendulum:
         om = m.omega
         alpha = m.rigid_alpha(Mz) if self._active == "reduced" else \
             float(m.rigid.alpha(m.theta, Mz))
-        return max(abs(om), abs(om + alpha * H))
+        return peak_rate(om, alpha, H)
+
+    def _expected(self, estimate: float, t: float, eps: float) -> float:
+        """The run's error estimate at the horizon [rad] if the reduced model ran from time t [s]
+        on at the deflection ratio eps [-]: the offset so far, the active model's estimate and
+        the reduced model's error rate over the time left."""
+        return self._offset + estimate + max(self.accuracy.horizon - t, 0.0) * error_rate(eps)
 
     def _to_full(self, reason: str):
         red, full = self.models["reduced"], self._model("full")
@@ -309,16 +312,15 @@ class AutoPendulum:
         self._calm_since = min(self._calm_since, full.t)
         if full.t - self._calm_since < CALM_TIME:
             return
+        # a hand-back the next step would undo loses the field outside the basis for nothing:
+        # the reduced model's expected error must stay within HAND_BACK of theta_tol too
+        if self._expected(full.error_estimate, full.t,
+                          red.deflection_ratio(rate, Mz)) > HAND_BACK * self.theta_tol:
+            return
         fs = full.get_state()
         rs = reduced_state(red, fs.t, fs.theta, fs.u[: full.nV], fs.v[: full.nV],
                            full.angular_momentum(), fs.Mz_last, fs.work, fs.dissipated)
         red.set_state(rs)
-        # a hand-back the next step would undo loses the field outside the basis for nothing:
-        # the reduced model's expected error must stay within HAND_BACK of theta_tol too
-        left = max(self.accuracy.horizon - fs.t, 0.0)
-        if self._offset + full.error_estimate + left * error_rate(
-                red.deflection_ratio(rate, Mz)) > HAND_BACK * self.theta_tol:
-            return
         # the projection must carry the elastic motion: its energy error against the full
         # field's elastic energy (strain + kinetic beyond the rigid rotation's ½ ω L)
         e_full, e_red = full.energy(), red.energy()

@@ -8,12 +8,20 @@ mean position (for the tip deflection). Every
 fidelity builds on `assemble`; the drive traction's weight and normalisation D are defined here
 and nowhere else.
 
-Drive torque (the tutorial's zero-resultant traction): t = p0 · w(X) · n on the hinge edge with
-w = x/r_rod (zero mean on the symmetric edge, so no net force) and p0 = Mz/D,
-D = ∫ w (X × N)_z ds, which makes the traction's moment about the pivot exactly Mz.
+Drive torque (the tutorial's zero-resultant traction): t = p0 · w(X) · n on the hinge edge with w =
+x/r_rod (zero mean on the symmetric edge, so no net force). The tutorial sets p0 = Mz/D with D = ∫ w
+(X × N)_z ds of the reference edge, which gives the moment Mz in the reference configuration only:
+the follower traction p0 w cof(F) N acts on the edge of the configuration where the step evaluates
+it (the midpoint), whose stretch changes its moment (up to 0.4 % on the soft body under ±2 N m, and
+mesh-sensitively, through the hinge edge's corners; on a rigid rotation by Δθ per step, by
+cos²(Δθ/2)). The follower drive therefore takes p0 = Mz / D(u), D(u) the moment about the pivot of
+the unit-amplitude traction in that configuration (`follower_amplitude`), so the moment is Mz in
+every configuration, as in the rigid and reduced models. The fixed-direction drive keeps the
+reference D (its moment is Mz cos θ by design).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +47,16 @@ def torque_normalisation(mesh, p: PendulumParams) -> float:
     N = specialcf.normal(2)
     return Integrate(torque_weight(p) * (x * N[1] - y * N[0]), mesh,
                      definedon=mesh.Boundaries(HINGE))
+
+
+def follower_amplitude(Mz: float, force: np.ndarray, x: np.ndarray) -> float:
+    """p0 [N/m] that makes the traction whose nodal forces per unit amplitude are `force` (n,)
+    [m] apply the moment Mz [N m] about the pivot on the configuration of coefficient positions x
+    (n,) [m]: its moment is force · J x, exact because the isoparametric space holds the virtual
+    rotation J x. NaN where that moment is not positive (an edge turned inside out), which the
+    Newton iteration treats as an inverted element."""
+    D = float(force @ perp(x))
+    return Mz / D if D > 0.0 else math.nan
 
 
 @dataclass

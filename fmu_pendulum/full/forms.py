@@ -7,7 +7,7 @@ from ngsolve import (BilinearForm, Cof, FESpace, GridFunction, Grad, Id, InnerPr
                      NumberSpace, Parameter, ds, specialcf)
 
 from ..body.geometry import HINGE
-from ..body.operators import torque_weight
+from ..body.operators import follower_amplitude, torque_weight
 from .elastic import ElasticForce
 from .tangent import ExactTangent
 
@@ -55,6 +55,22 @@ class FullForms:
         self._a_follow += self._cf(-InnerProduct(t_follow, w)) * ds(HINGE)
         self.exact = ExactTangent(self.fes, p, mat, rules, self._hinge_form(), un, self._cf,
                                   t_follow if p.follower else None, self.beta)
+
+    def _follower_forces(self, Mz: float) -> np.ndarray:
+        """The follower traction's term of the residual at the iterate (minus its nodal forces
+        [N], in self._tmp2), its amplitude p0 set so that its moment about the pivot at the
+        midpoint configuration is exactly Mz [N m] (`body.operators.follower_amplitude`). The
+        tangents take the amplitude as given: its derivative, a rank-one term (5e-4 of the
+        residual's change on a very soft body, `tests/test_fem_newton_safeguards.py`), is what
+        full Newton then contracts by per iteration."""
+        self._p0.Set(1.0)
+        self._a_follow.Apply(self.gf.vec, self._tmp2)
+        r = self._tmp2.FV().NumPy()
+        nV = self.nV
+        p0 = follower_amplitude(Mz, -r[:nV], self._X + 0.5 * (self._u[:nV] + self._u_old[:nV]))
+        self._p0.Set(p0)
+        r *= p0
+        return r
 
     def _precompute_vectors(self):
         ops, p = self.ops, self.p

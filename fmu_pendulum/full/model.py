@@ -333,7 +333,8 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         """One energy–momentum step of dt (a stage of the composition)."""
         st = self._state
         self._u_old[:] = st.u
-        self._p0.Set(Mz / self.ops.D if self.p.follower else 0.0)
+        self._stage_Mz = Mz
+        self._p0.Set(Mz / self.ops.D if self.p.follower else 0.0)  # until the first residual
         self._u_tan = self._zero_tan if st.u_tan is None else st.u_tan
         self._predict(st, Mz, dt)
         self.elastic.begin_step(self._u_old[: self.nV], dt)
@@ -365,8 +366,7 @@ class FullPendulum(FullForms, NewtonIteration, SteppedModel, ElasticOutputs):
         rn[:nV] += kap * (self.ops.B.T @ u[nV:nV + 2])   # hinge reaction Bᵀλ
         rn[nV:nV + 2] = kap * (self.ops.B @ u[:nV])      # hinge constraint B u
         if torque_on:
-            self._a_follow.Apply(self.gf.vec, self._tmp2)
-            rn += self._tmp2.FV().NumPy()
+            rn += self._follower_forces(self._stage_Mz)
         rn[:nV] += c * (Mu - Mv)
         rn -= f_const
         return geo_rot, float(xc @ (self._MX + Mu))

@@ -99,8 +99,9 @@ def composition(scheme: str, rigid, theta: float, omega: float, Mz: float, dt: f
     ----------
     scheme : str
         One of `SCHEMES`; ``"auto"`` takes Suzuki's 5 stages while a rule refines, above
-        AUTO_YOSHIDA_UP_TO or a turn of AUTO_YOSHIDA_TURN per step, else the midpoint rule alone where `midpoint_suffices`, else Yoshida's 3; on a damped body the
-        next lower composition where the chosen one is not `stable_on_damped_body`.
+        AUTO_YOSHIDA_UP_TO or a turn of AUTO_YOSHIDA_TURN per step, else the midpoint rule
+        alone where `midpoint_suffices`, else Yoshida's 3; on a damped body the next lower
+        composition where the chosen one is not `stable_on_damped_body`.
     rigid : RigidProperties
         The rigid proxy of the body.
     theta, omega, Mz, dt : float

@@ -74,8 +74,8 @@ def damped_propagators(lam: np.ndarray, c: np.ndarray, tau: float):
 class Scratch:
     """Work arrays of one model's step for m elastic coordinates, with the views the step reads:
     every use overwrites them entirely (but the constant entries of `ell` and the real part of
-    `arg`, +0 throughout), so they carry nothing from one step to the next (numpy's per-array overhead is most of a step's cost at
-    this size)."""
+    `arg`, +0 throughout), so they carry nothing from one step to the next (numpy's per-array
+    overhead is most of a step's cost at this size)."""
 
     def __init__(self, m: int):
         self.ell = np.zeros(6 + m)      # (1, ω², sin θ, cos θ, Mz_c, Mz_s, 2ω u)

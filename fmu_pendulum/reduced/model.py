@@ -52,7 +52,8 @@ from ..body.outputs import ElasticOutputs
 from ..accuracy import Accuracy
 from ..params import PendulumParams
 from ..rigid import RigidProperties
-from ..stepping import SteppedModel, check_initial, check_inputs, check_positive, steps_at_rate
+from ..stepping import (SteppedModel, check_initial, check_inputs, check_positive, peak_rate,
+                        steps_at_rate)
 from .bases import BasisCache
 from .flows import ReducedStepFailure, Scratch, StrangFlows
 from .stiffening import Shortening, stretch_stiffness
@@ -123,7 +124,8 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         self.rigid = RigidProperties.from_mesh(self.mesh, self.p)
         self.ops = assemble(self.mesh, self.p)
         self._precompute(int(n_modes))
-        self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0   # the Kelvin–Voigt factor [s] (`body.damping`)
+        # the Kelvin–Voigt factor [s] (`body.damping`)
+        self.beta = self.modal.damping_beta if self.p.damping_ratio else 0.0
         self._scratch = Scratch(self.m)
         self._bases = BasisCache(self._Om2, self._Kc, self._Kx, self._Ky, self._G, self._Fm,
                                  self._lin, self.beta)
@@ -330,8 +332,7 @@ class ReducedPendulum(StrangFlows, ValidityRange, SteppedModel, ElasticOutputs):
         (with `rigid_alpha`), landing on t + H; atomic."""
         Mz, H = check_inputs(Mz, H)
         dt_max = check_positive("dt_max", dt_max)
-        om = self._om
-        self.advance_at(Mz, H, dt_max, max(abs(om), abs(om + self.rigid_alpha(Mz) * H)))
+        self.advance_at(Mz, H, dt_max, peak_rate(self._om, self.rigid_alpha(Mz), H))
 
     def advance_at(self, Mz: float, H: float, dt_max: float, peak_rate: float):
         """`advance` for a caller that has checked Mz [N m], H [s] and dt_max [s]

@@ -73,7 +73,6 @@ def stretch_stiffness(mesh, V, material, p, Phi: np.ndarray, responses: np.ndarr
     return 0.5 * (D + D.transpose(0, 2, 1))
 
 
-
 class Shortening:
     """The second-order displacement field w₂(q) behind the preload terms above, as a field.
 
