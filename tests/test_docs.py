@@ -1,7 +1,7 @@
-"""The documentation: the Sphinx site builds without warnings, the API reference is complete,
-the README's and the guide's examples run, and the README keeps its promises.
+"""The documentation: the API reference is complete, the README's and the guide's examples run,
+and the README keeps its promises (the Sphinx build itself, ``python -m sphinx -W``, is a CI
+step of its own, ``docs/check.py``).
 
-- The site is built with ``python -m sphinx -W`` in a subprocess (warnings are errors).
 - Every public class and function of ``fmu_pendulum`` and ``controllers`` (no leading
   underscore, defined in its module) and every module has a docstring, since the API reference
   is generated from them.
@@ -73,18 +73,7 @@ def env_with_checkout() -> dict:
     return {**os.environ, "PYTHONPATH": path}
 
 
-# -- the site -----------------------------------------------------------------------------------
-def test_sphinx_builds_without_warnings(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b",
-                           "html", str(DOCS), str(tmp_path / "html")],
-                          cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, f"sphinx failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-6000:]}"
-    api = {p.name for p in (tmp_path / "html" / "_autosummary").glob("*.html")}
-    for pkg in PACKAGES:  # the recursive API reference reached the packages' modules
-        assert f"{pkg}.html" in api
-        assert any(name.startswith(pkg + ".") for name in api)
-
-
+# -- the site (its Sphinx build is CI's own step: docs/check.py, .ci/run) ---------------------
 def test_fmu_page_renders_with_docutils_alone():
     """build_fmu.py renders the FMU page into the FMU's documentation/index.html with docutils
     only: no Sphinx roles or directives, no warning."""

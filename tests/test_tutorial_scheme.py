@@ -6,9 +6,9 @@ acceleration has a velocity error of α·dt/2 from the first step on, so θ lags
 independent of the mesh, and the rigid reference is integrated from the same mesh, so the coarse
 mesh maxh=0.06 (1884 dofs, ~30 ms per tutorial step) is enough; on it the measured lag is
 2.33e-2 rad against the predicted 2.26e-2 (3 %), the dt=0.02 lag is 2.0× the dt=0.01 one, and
-FullPendulum (em2, dt=0.01) stays at 3.9e-4 rad. Re-measured 2026-12-15: lag −2.325e-2 against
+FullPendulum (em2, dt=0.01) stays at 1.9e-4 rad. Measured: lag −2.325e-2 against
 −2.261e-2 predicted (2.8 %; bound 5 %, was 10 %), ratio 2.052 (bound 1.9 … 2.1, was 1.8 … 2.2),
-em2 3.85e-4 rad (bound 7e-4, 1.8x; was 1e-3).
+em2 1.93e-4 rad (bound 3.5e-4, 1.8x).
 """
 import numpy as np
 import pytest
@@ -50,7 +50,7 @@ def test_our_scheme_has_no_lag():
     model = FullPendulum(P, options=SolverOptions(scheme="em2"))
     _, err_max = _final_error(model, 0.01)
     assert err_max < 1e-3  # 20x below the tutorial's lag
-    assert err_max < 7e-4  # measured 3.85e-4
+    assert err_max < 3.5e-4  # measured 1.93e-4
 
 
 def test_tutorial_postprocessing_flag_reproduces_stress_history():
