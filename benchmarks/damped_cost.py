@@ -9,10 +9,12 @@ Scenes: the damped variants of pendulum_lab.scenes (group flexible, ``<body>_dam
 ``<body>_damped_torque``, ``<body>_damped_hold``), H = 0.01 s. Per scene, each in a fresh
 subprocess of one invocation:
 
-* ``default``: the full model at the FMU's defaults (scheme auto, dt_max 0.04, the body's default
-  mesh): wall and CPU seconds per simulated second, Newton iterations per stage, stages and
-  internal steps per communication step, excited steps, tangent refreshes and full-Newton
-  iterations per simulated second;
+* ``default``: the full model as the FMU runs it at its defaults from 0 to the scene's end
+  (`fidelity.make_model` with scheme auto, dt_max 0.04, the body's default mesh, and theta_tol
+  1e-4 rad over the scene's length, the accuracy an experiment with that stop time asks for):
+  wall and CPU seconds per simulated second, Newton iterations per stage, stages and internal
+  steps per communication step, excited steps, tangent refreshes, full-Newton iterations and
+  the error-estimate rule's refinements per simulated second, and the model's error estimate;
 * ``undamped``: the same scene with damping_ratio = 0, run right after it (the cost ratio);
 * the converged damped reference on the twice-finer mesh (maxh / 2) and its convergence check,
   by the body's recipe (`REFERENCE`, `reference_runs`), with the Newton tolerance at REF_TOL_U;
@@ -44,6 +46,7 @@ OUTPUTS = ("damped_cost.csv", "damped_cost.md", "damped_references.json")
 CACHE = RESULTS / "damped_references.json"
 
 DT_MAX = 0.04  # the FMU's default
+THETA_TOL = 1e-4  # [rad]: the FMU's default theta_tol, and the accuracy criterion
 # The reference recipe per body: (scheme, k). On a damped body the compositions with a backward
 # stage are stable only at internal steps above β / (2 · 0.8 · bound) (fmu_pendulum/full/
 # schemes.py: steel 1.0e-5 s for yoshida4 / 2.6e-5 s for suzuki4, slender 5.3e-5 / 1.3e-4,
@@ -108,15 +111,18 @@ def run_key(scene: str, run: list) -> str:
 
 def _model(c: dict):
     from fmu_pendulum import FullPendulum, PendulumParams, SolverOptions
+    from fmu_pendulum.accuracy import Accuracy
+    from fmu_pendulum.fidelity import make_model
     sc = FLEXIBLE[c["scene"]]
     p = PendulumParams(**sc.params)
     if c["kind"] == "undamped":
         p = p.with_(damping_ratio=0.0)
+    if c["kind"] in ("default", "undamped"):
+        return make_model("full", p, sc.theta0, 0.0, SolverOptions(),
+                          accuracy=Accuracy(THETA_TOL, sc.t_end))
     if c.get("mesh") == "fine":  # the twice-finer mesh is beyond the FMU's default size cap
         p = p.with_(maxh=p.maxh / 2, max_dofs=200_000)
-    opt = SolverOptions() if c["kind"] in ("default", "undamped") else \
-        SolverOptions(scheme=c["scheme"], tol_u=REF_TOL_U)
-    return FullPendulum(p, sc.theta0, options=opt)
+    return FullPendulum(p, sc.theta0, options=SolverOptions(scheme=c["scheme"], tol_u=REF_TOL_U))
 
 
 def _run(m, sc, dt_max: float):
@@ -170,6 +176,8 @@ def worker(c: dict) -> dict:
             "excited_per_sim_s": st["excited_steps"] / t_end,
             "refreshes_per_sim_s": st["tangent_refreshes"] / t_end,
             "full_newton_per_sim_s": st["full_newton_steps"] / t_end,
+            "refinements_per_sim_s": st["accuracy_refinements"] / t_end,
+            "error_estimate": float(m.error_estimate),
             "rejections": st["rejections"], "peak_rss_mb": peak_rss_mb(),
             "source_hash": source_hash()}
 
@@ -231,12 +239,11 @@ def _execute(cfgs: list[dict], cache: dict, reuse: bool, info: dict):
     return results, failed
 
 
-THETA_TOL = 1e-4  # [rad]
 TIP_TOL = 0.02    # of the reference's peak |tip|
 TIP_FLOOR = 1e-8  # [m]: the least tip scale
 COST = ("wall_per_sim_s", "cpu_per_sim_s", "newton_per_stage", "stages_per_comm",
         "steps_per_comm", "excited_per_sim_s", "refreshes_per_sim_s", "full_newton_per_sim_s",
-        "rejections")
+        "refinements_per_sim_s", "error_estimate", "rejections")
 
 
 def _combined(scene: str, results: dict, role: str):
@@ -309,25 +316,28 @@ def _pairs(rows, *keys):
 def report(rows, failed, info, total, hashes):
     header = seal(dict(info, total_wall_s=total), hashes)
     write_csv(RESULTS / "damped_cost.csv", rows, header)
-    md = [f"Accuracy of the full model at its defaults against the converged damped reference "
+    md = [f"Accuracy of the full model at the FMU's defaults (theta_tol {THETA_TOL} rad over the "
+          "scene's length) against the converged damped reference "
           f"(θ within {THETA_TOL} rad, tip within {TIP_TOL:.0%} of the reference's peak |tip|, "
           f"at least {TIP_FLOOR} m); time error: against the reference's time discretization on "
           "the default mesh; mesh error: that run against the reference; check: the reference "
           "against the next coarser setting of its recipe.", ""]
-    md += _table(rows, ["scene", "damping_ratio", "theta_err", "tip_peak_m", "tip_err",
-                        "tip_err_at_s", "meets", "time_theta", "time_tip", "mesh_theta",
-                        "mesh_tip", "check_theta", "check_tip"],
-                 ["scene", "ζ₁", "θ error [rad]", "peak tip [m]", "tip error / peak",
-                  "at [s]", "meets", "time error θ", "time error tip", "mesh error θ",
-                  "mesh error tip", "check θ", "check tip"])
+    md += _table(rows, ["scene", "damping_ratio", "theta_err", "error_estimate", "tip_peak_m",
+                        "tip_err", "tip_err_at_s", "meets", "time_theta", "time_tip",
+                        "mesh_theta", "mesh_tip", "check_theta", "check_tip"],
+                 ["scene", "ζ₁", "θ error [rad]", "estimate [rad]", "peak tip [m]",
+                  "tip error / peak", "at [s]", "meets", "time error θ", "time error tip",
+                  "mesh error θ", "mesh error tip", "check θ", "check tip"])
     md += ["", "Cost, damped / the same scene undamped (damping_ratio 0), same run:", ""]
     keys = ("wall_per_sim_s", "newton_per_stage", "stages_per_comm", "steps_per_comm",
-            "excited_per_sim_s", "refreshes_per_sim_s", "full_newton_per_sim_s", "rejections")
+            "excited_per_sim_s", "refreshes_per_sim_s", "full_newton_per_sim_s",
+            "refinements_per_sim_s", "rejections")
     md += _table(_pairs(rows, *keys), ["scene", "wall_ratio", "cpu_ratio"]
                  + [k + "_pair" for k in keys],
                  ["scene", "wall ratio", "CPU ratio", "wall s / sim s", "Newton it. / stage",
                   "stages / step", "internal steps / step", "excited steps / sim s",
-                  "tangent refreshes / sim s", "full-Newton it. / sim s", "rejected steps"])
+                  "tangent refreshes / sim s", "full-Newton it. / sim s",
+                  "estimate refinements / sim s", "rejected steps"])
     cheaper = sorted((r for r in rows if "wall_ratio" in r), key=lambda r: r["wall_ratio"])
     md += ["", "Cheaper damped (wall ratio < 1): " + (", ".join(
         f"{r['scene']} {r['wall_ratio']:.2f}" for r in cheaper if r["wall_ratio"] < 1) or "none")
@@ -378,7 +388,8 @@ def main(argv=None):
 
 def settings_text() -> str:
     recipes = "; ".join(f"{b}: {settings_of(b + '_damped')}" for b in REFERENCE)
-    return (f"H {H} s; default: scheme auto, dt_max {DT_MAX}, the body's default mesh; "
+    return (f"H {H} s; default: fidelity full, scheme auto, dt_max {DT_MAX}, theta_tol "
+            f"{THETA_TOL} rad over the scene's length, the body's default mesh; "
             f"undamped: the same with damping_ratio 0; reference: maxh/2, tol_u {REF_TOL_U} m, "
             f"{recipes}")
 
