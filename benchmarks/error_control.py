@@ -10,7 +10,7 @@ auto and full at the FMU's defaults (H = 0.01 s, dt_max 0.04, scheme auto, the h
 scene's length). Per run, in a fresh process: whether it completed or was refused (and why), the
 largest |θ − θ_ref| against the converged reference over the steps it took, its final
 error_estimate, and the wall time. The reference: the twice-finer mesh with small internal
-steps (`reference_settings`), no error control. Verdicts: "ok" when every step it returned OK
+steps and small rotations per step (`reference_settings`), no error control. Verdicts: "ok" when every step it returned OK
 (all of a completed run, those before a refusal) is within theta_tol; "bounds" when the
 estimate is at least the true error; "within 10x" when it bounds it and is at most ten times it
 (the true error floored at 1e-9 rad), as issue 22 asks. Writes
@@ -42,13 +42,38 @@ def scene(name: str):
     return FLEXIBLE[name] if name in FLEXIBLE else PERTURBED[name]
 
 
-def reference_settings(name: str) -> tuple[str, float]:
-    """(scheme, dt_max) of the scene's reference on the twice-finer mesh: the midpoint rule at
-    small steps on a heavily damped body (the compositions are unstable there), else suzuki4."""
+# The references' largest rotation per internal step [rad]. The model's own limit
+# (stepping.DTHETA_MAX, 0.2) binds on the slender rod's spin-up to 180 rad/s, and there the
+# reference at 0.2 was 3.3e-4 rad off the same run at 0.1 (fourth order: ~2e-5 left at 0.1, ~1e-7
+# at REF_DTHETA). It binds only above REF_DTHETA / dt_max (20 rad/s at suzuki4's 0.00125 s).
+REF_DTHETA = 0.025
+
+
+def reference_settings(name: str) -> list:
+    """[scheme, dt_max [s], dtheta_max [rad]] of the scene's reference on the twice-finer mesh:
+    the midpoint rule at small steps on a heavily damped body (the compositions are unstable
+    there), else suzuki4."""
     sc = scene(name)
     if sc.params.get("damping_ratio", 0.0) >= 0.1:
-        return "em2", 0.0002
-    return "suzuki4", 0.00125
+        return ["em2", 0.0002, REF_DTHETA]
+    return ["suzuki4", 0.00125, REF_DTHETA]
+
+
+def _computed_with(ref: dict, settings: list) -> bool:
+    """Whether a stored reference is one `settings` would compute. A reference stored without
+    its settings was computed at the model's DTHETA_MAX; it is the same computation where the
+    rotation limit would never have bound: where its fastest rate, the largest mean rate of a
+    communication step plus twice the largest |Δ²θ| / H of its θ (the rate inside a step
+    differs from the step's mean by at most |α| H), never turned by more than dtheta_max in an
+    internal step of dt_max."""
+    if "settings" in ref:
+        return ref["settings"] == settings
+    theta = np.asarray(ref.get("theta", []))
+    if len(theta) < 3:
+        return False
+    fastest = (float(np.max(np.abs(np.diff(theta))))
+               + 2.0 * float(np.max(np.abs(np.diff(theta, 2))))) / H  # [rad/s]
+    return fastest * settings[1] <= settings[2]
 
 
 def worker(c: dict) -> dict:
@@ -59,9 +84,10 @@ def worker(c: dict) -> dict:
     sc = scene(c["scene"])
     p = PendulumParams(**sc.params)
     if c["kind"] == "reference":
-        scheme, dt_max = reference_settings(c["scene"])
+        scheme, dt_max, dtheta_max = reference_settings(c["scene"])
         p = p.with_(maxh=p.maxh / 2, max_dofs=10 ** 6)
-        m = make_model("full", p, sc.theta0, sc.omega0, SolverOptions(scheme=scheme),
+        m = make_model("full", p, sc.theta0, sc.omega0,
+                       SolverOptions(scheme=scheme, dtheta_max=dtheta_max),
                        accuracy=Accuracy(1.0, sc.t_end))
     else:
         dt_max = 0.04
@@ -108,7 +134,10 @@ def verdict(run: dict, ref, tol: float) -> dict:
 
 
 def load_references(header: dict) -> dict:
-    return read_cache(REF_CACHE, header, "references")
+    """scene -> stored reference of REF_CACHE computed on the sources and machine of `header`
+    with the scene's present `reference_settings`."""
+    return {n: r for n, r in read_cache(REF_CACHE, header, "references").items()
+            if _computed_with(r, reference_settings(n))}
 
 
 def table(rows: list[dict]) -> str:
@@ -136,7 +165,8 @@ def main(argv=None):
         out = run_worker(Path(__file__), c)
         hashes.append(out.pop("source_hash", None))
         if c["kind"] == "reference":
-            refs[c["scene"]] = out if out["status"] == "completed" else {"theta": []}
+            refs[c["scene"]] = dict(out if out["status"] == "completed" else {"theta": []},
+                                    settings=reference_settings(c["scene"]))
             write_json(REF_CACHE, info, {"references": refs})
         else:
             rows.append(dict(scene=c["scene"], theta_tol=c["tol"], fidelity=c["kind"],
