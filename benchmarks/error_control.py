@@ -43,9 +43,11 @@ def scene(name: str):
 
 
 # The references' largest rotation per internal step [rad]. The model's own limit
-# (stepping.DTHETA_MAX, 0.2) binds on the slender rod's spin-up to 180 rad/s, and there the
-# reference at 0.2 was 3.3e-4 rad off the same run at 0.1 (fourth order: ~2e-5 left at 0.1, ~1e-7
-# at REF_DTHETA). It binds only above REF_DTHETA / dt_max (20 rad/s at suzuki4's 0.00125 s).
+# (stepping.DTHETA_MAX, 0.2) binds on the slender rod's spin-up to 180 rad/s: there the reference
+# at 0.2 is 2.0e-4 rad off the same run at 0.05, and that one 2.9e-5 off the run at REF_DTHETA,
+# not yet the fourth order's asymptotic range, so the spin-up's reference is good to a few 1e-5
+# rad, not to its 1e-5 rows. It binds only above REF_DTHETA / dt_max (20 rad/s at suzuki4's
+# 0.00125 s).
 REF_DTHETA = 0.025
 
 
