@@ -14,8 +14,7 @@ The damped variants (``<body>_damped...``) are not here: benchmarks/damped_cost.
 them against references that are stable on a damped body.
 Per scene, in fresh subprocesses of one invocation:
 
-* the full model as the FMU runs it at its defaults from 0 to the scene's end (scheme auto,
-  dt_max 0.04, the default mesh of the body, theta_tol 1e-4 rad over the scene's length):
+* the full model at the FMU's defaults (scheme auto, dt_max 0.04, the default mesh of the body):
   wall and CPU seconds per simulated second, Newton iterations per stage, tangent refreshes and
   full-Newton fallbacks per simulated second, dofs, peak RSS;
 * the converged reference: the same scene on the twice-finer mesh (maxh / 2) with internal
@@ -79,20 +78,16 @@ FIDELITIES = ("rigid", "reduced", "auto")
 REPEATS = 5
 
 
-def _build(kind: str, p, theta0: float, scene: str):
-    """The model of a run: "default" and FIDELITIES as the FMU builds them for an experiment
-    from 0 to the scene's end (theta_tol THETA_TOL over that horizon), the reference without
-    error control, or the tutorial's scheme."""
+def _build(kind: str, p, theta0: float, scene: str = ""):
     from fmu_pendulum import FullPendulum, SolverOptions
-    from fmu_pendulum.accuracy import Accuracy
-    from fmu_pendulum.fidelity import make_model
     from pendulum_lab.tutorial_scheme import TutorialPendulum
     if kind == "tutorial":
         return TutorialPendulum(p, theta0)
-    if kind == "reference":
-        return FullPendulum(p, theta0, options=SolverOptions(scheme=reference_settings(scene)[0]))
-    return make_model("full" if kind == "default" else kind, p, theta0,
-                      accuracy=Accuracy(THETA_TOL, FLEXIBLE[scene].t_end))
+    if kind in FIDELITIES:
+        from fmu_pendulum.fidelity import make_model
+        return make_model(kind, p, theta0)
+    return FullPendulum(p, theta0, options=SolverOptions(
+        scheme=reference_settings(scene)[0] if kind == "reference" else "auto"))
 
 
 def _run(m, kind: str, sc, scene: str = ""):
@@ -131,7 +126,7 @@ def worker(c: dict) -> dict:
         for _ in range(REPEATS - 1):
             if total > 2.0:
                 break
-            again = _run(_build(c["kind"], p, theta0, c["scene"]), c["kind"], sc)
+            again = _run(_build(c["kind"], p, theta0), c["kind"], sc)
             if again[0] != th:
                 raise RuntimeError(f"{c['scene']} {c['kind']}: a repeated run differs")
             total += again[2]
@@ -146,8 +141,6 @@ def worker(c: dict) -> dict:
             "newton_per_stage": st.get("newton_iterations", 0) / max(1, stages),
             "refreshes_per_sim_s": st.get("tangent_refreshes", 0) / t_end,
             "full_newton_per_sim_s": st.get("full_newton_steps", 0) / t_end,
-            "refinements_per_sim_s": st.get("accuracy_refinements", 0) / t_end,
-            "error_estimate": float(getattr(m, "error_estimate", math.nan)),
             "rejections": st.get("rejections", 0), "peak_rss_mb": peak_rss_mb(),
             "source_hash": source_hash(), **extra}
 
@@ -185,7 +178,6 @@ def analyse(results):
         row = {"scene": scene, **{k: r[k] for k in ("ndof", "setup_s", "wall_per_sim_s",
                                                     "cpu_per_sim_s", "newton_per_stage",
                                                     "refreshes_per_sim_s", "full_newton_per_sim_s",
-                                                    "refinements_per_sim_s", "error_estimate",
                                                     "rejections", "peak_rss_mb")}}
         row["wall_over_steel"] = r["wall_per_sim_s"] / base if base else math.nan
         ref = results.get((scene, "reference"))
@@ -237,18 +229,15 @@ def choice(results, failed):
 
 
 def report(rows, info, total, quick, choice_rows=(), hashes=()):
-    header = seal(dict(info, settings=f"H {H} s; default: fidelity full, scheme auto, dt_max "
-                                      f"0.04, the body's default mesh; every fidelity at theta_tol "
-                                      f"{THETA_TOL} rad over the scene's length; reference: maxh/2, "
-                                      f"yoshida4, dt_max {REF_DT} "
+    header = seal(dict(info, settings=f"H {H} s; default: scheme auto, dt_max 0.04, the body's "
+                                      f"default mesh; reference: maxh/2, yoshida4, dt_max {REF_DT} "
                                       f"(suzuki4, dt_max {REF_FINE_DT} on "
                                       f"{', '.join(sorted(REF_FINE))})",
                        total_wall_s=total), hashes)
     write_csv(RESULTS / f"flex_cost{'_quick' if quick else ''}.csv", rows, header)
     cols = ["scene", "ndof", "wall_per_sim_s", "wall_over_steel", "newton_per_stage",
-            "refreshes_per_sim_s", "full_newton_per_sim_s", "refinements_per_sim_s",
-            "rejections", "theta_err_vs_converged", "error_estimate", "tip_err_of_peak",
-            "tutorial_over_this", "failure"]
+            "refreshes_per_sim_s", "full_newton_per_sim_s", "rejections", "theta_err_vs_converged",
+            "tip_err_of_peak", "tutorial_over_this", "failure"]
     md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
         md.append("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |")
