@@ -44,10 +44,10 @@ def scene(name: str):
 
 # The references' largest rotation per internal step [rad]. The model's own limit
 # (stepping.DTHETA_MAX, 0.2) binds on the slender rod's spin-up to 180 rad/s: there the reference
-# at 0.2 is 2.0e-4 rad off the same run at 0.05, and that one 2.9e-5 off the run at REF_DTHETA,
-# not yet the fourth order's asymptotic range, so the spin-up's reference is good to a few 1e-5
-# rad, not to its 1e-5 rows. It binds only above REF_DTHETA / dt_max (20 rad/s at suzuki4's
-# 0.00125 s).
+# at 0.2 is 2.0e-4 rad off the same run at 0.05, but the runs at 0.05, 0.025 and 0.0125 still
+# differ by up to 4.6e-5 without converging (not the Newton tolerance: 1e-12 m changes the 0.025
+# run by 9e-8), so the spin-up's reference is good to about 5e-5 rad, not to its 1e-5 rows. It
+# binds only above REF_DTHETA / dt_max (20 rad/s at suzuki4's 0.00125 s).
 REF_DTHETA = 0.025
 
 
