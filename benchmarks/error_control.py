@@ -10,10 +10,10 @@ auto and full at the FMU's defaults (H = 0.01 s, dt_max 0.04, scheme auto, the h
 scene's length). Per run, in a fresh process: whether it completed or was refused (and why), the
 largest |θ − θ_ref| against the converged reference over the steps it took, its final
 error_estimate, and the wall time. The reference: the twice-finer mesh with small internal
-steps and small rotations per step (`reference_settings`), no error control. Verdicts: "ok" when every step it returned OK
-(all of a completed run, those before a refusal) is within theta_tol; "bounds" when the
-estimate is at least the true error; "within 10x" when it bounds it and is at most ten times it
-(the true error floored at 1e-9 rad), as issue 22 asks. Writes
+steps and small rotations per step (`reference_settings`), no error control. Verdicts: "ok" when
+every step it returned OK (all of a completed run, those before a refusal) is within theta_tol;
+"bounds" when the estimate is at least the true error; "within 10x" when it bounds it and is at
+most ten times it (the true error floored at 1e-9 rad), as issue 22 asks. Writes
 benchmarks/results/error_control.{md,csv} and the references to error_control_references.json.
 """
 from __future__ import annotations
