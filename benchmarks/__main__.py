@@ -9,6 +9,9 @@
 A result file is stale when its header's model_source_hash is not the tree's (the hash of every
 *.py under fmu_pendulum/), records none, is stamped `+dirty` (measured on uncommitted code, with
 --allow-dirty) or `mixed:` (workers on different sources), or its header names no machine.
+A references file (benchmarks/references/, converged references stored as data) is stale when
+its problem_source_hash is not the tree's (`common.PROBLEM_SOURCES`) or an entry was computed on
+uncommitted code.
 Exit status: NAME's own; --stale 1 if it printed anything, else 0; 2 for a bad command line.
 """
 from __future__ import annotations
@@ -53,8 +56,16 @@ def _shown(path: Path) -> str:
 def stale_lines(folder: Path) -> list[str]:
     tree = common.model_source_hash()
     out = []
+    refs = common.references_dir()
     for p in common.result_files(folder):
+        if refs in p.parents:  # a scratch results folder holding its references
+            continue
         why = common.staleness(p, tree)
+        if why:
+            out.append(f"{_shown(p)}: {why}")
+    problem = common.problem_source_hash()
+    for p in common.result_files(refs):
+        why = common.reference_staleness(p, problem)
         if why:
             out.append(f"{_shown(p)}: {why}")
     return out

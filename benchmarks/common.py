@@ -55,9 +55,9 @@ def results_dir() -> Path:
 
 RESULTS = results_dir()
 # the code a result depends on: uncommitted changes here make a run refuse (or be stamped dirty);
-# the results folder itself is what the benchmarks write
+# the results and references folders are what the benchmarks write
 WATCHED = ("fmu_pendulum", "pendulum_lab", "controllers", "benchmarks", "build_fmu.py")
-UNWATCHED = ("benchmarks/results",)
+UNWATCHED = ("benchmarks/results", "benchmarks/references")
 # per-row values that belong in the header: a table has one machine and one model-source hash
 # ("cpu" is not among them: several tables have a column of CPU seconds by that name)
 PROVENANCE_KEYS = frozenset({"model_source_hash", "source_hash", "cores", "git_commit"})
@@ -425,6 +425,130 @@ def result_files(folder: Path) -> list[Path]:
         return []
     return sorted(p for p in folder.rglob("*") if p.is_file()
                   and not any(part.startswith(".") for part in p.relative_to(folder).parts))
+
+
+# ------------------------------------------------------------------------------- references
+# A converged reference (the full model on a finer mesh at far smaller internal steps, checked by
+# its own convergence run) stands for the solution of the problem, not for the code that computed
+# it: it is stored as data beside the results (`references_dir()`), as the golden outputs are
+# beside the tests, and judged by what it solves. It is current while the sources that define the
+# problem are unchanged (`PROBLEM_SOURCES`: the body, its mesh rule, material, loads, outputs, the
+# scenes and their control laws; `problem_source_hash`), and a benchmark that takes a reference
+# computed on other model sources first replays it: the reference's own run over its first
+# REPLAY_STEPS communication steps on the present code must agree within REPLAY_TOL, else the
+# reference is recomputed (`replays`). The integrator, its step rules and the error control are
+# not among PROBLEM_SOURCES: a converged reference does not depend on them, and the benchmarks
+# judge the model's runs against references that did not change with the model.
+REFERENCES_ENV = "BENCHMARK_REFERENCES"
+PROBLEM_SOURCES = ("fmu_pendulum/params.py", "fmu_pendulum/sizing.py", "fmu_pendulum/rigid.py",
+                   "fmu_pendulum/body", "fmu_pendulum/full/forms.py",
+                   "fmu_pendulum/full/elastic.py", "pendulum_lab/scenes.py")
+REPLAY_STEPS = 2
+REPLAY_TOL = 1e-10  # [rad], [m]: a replay on unchanged arithmetic agrees to the last bits
+
+
+def references_dir() -> Path:
+    """The references folder: BENCHMARK_REFERENCES, else <results>/references when
+    BENCHMARK_RESULTS points the results elsewhere (a scratch run does not write the committed
+    references), else benchmarks/references."""
+    env = os.environ.get(REFERENCES_ENV)
+    if env:
+        return Path(env).resolve()
+    if os.environ.get(RESULTS_ENV):
+        return results_dir() / "references"
+    return ROOT / "benchmarks" / "references"
+
+
+def problem_source_hash(root: Path = ROOT) -> str:
+    """sha1 (first 12 hex digits) of the *.py files of PROBLEM_SOURCES, hashed as
+    `model_source_hash` does (path relative to root, bytes, sorted)."""
+    root = Path(root)
+    files = set()
+    for entry in PROBLEM_SOURCES:
+        path = root / entry
+        files.update(path.rglob("*.py") if path.is_dir() else [path] if path.exists() else [])
+    h = hashlib.sha1()
+    for rel in sorted(f.relative_to(root).as_posix() for f in files):
+        for part in (rel.encode(), (root / rel).read_bytes()):
+            h.update(len(part).to_bytes(8, "big"))
+            h.update(part)
+    return h.hexdigest()[:12]
+
+
+def reference_header(benchmark: str, **settings) -> dict:
+    """The header of a references file: the problem it solves (problem_source_hash), the
+    benchmark, the model sources of the last write and the machine; each entry records the model
+    sources it was computed on (its "source_hash")."""
+    return {"problem_source_hash": problem_source_hash(), "benchmark": benchmark,
+            "last_written_on_model_sources": source_stamp(), **machine(), **settings}
+
+
+def reference_staleness(path: Path, problem_hash: str) -> str | None:
+    """Why a references file is stale (another problem, or an entry of uncommitted code), None
+    if it is current."""
+    h = read_header(path)
+    if h is None:
+        return "no header in this format"
+    stamp = str(h.get("problem_source_hash", "")).strip()
+    if not stamp:
+        return "no problem_source_hash"
+    if stamp != problem_hash:
+        return f"problem sources {stamp}, tree {problem_hash}"
+    try:
+        data = read_json(path)
+    except (OSError, ValueError):
+        return "unreadable"
+    for section in data.values():
+        if isinstance(section, dict) and section is not data.get("header"):
+            for key, entry in section.items():
+                src = str(entry.get("source_hash", "")) if isinstance(entry, dict) else ""
+                if not src or src.endswith("+dirty") or src.startswith("mixed:"):
+                    return f"entry {key!r} computed on {src or 'unrecorded'} model sources"
+    return None
+
+
+def read_references(path: Path, section: str) -> dict:
+    """The entries of `section` of a references file that solve the present problem (the file's
+    problem_source_hash is the tree's) and were computed on committed model sources; {} if
+    none. Entries computed on other model sources than the tree's need `replays` before use."""
+    path = Path(path)
+    if not path.exists():
+        return {}
+    stored = read_json(path)
+    h = stored.get("header", {}) if isinstance(stored, dict) else {}
+    if h.get("problem_source_hash") != problem_source_hash():
+        return {}
+    return {k: e for k, e in stored.get(section, {}).items()
+            if isinstance(e, dict) and e.get("source_hash")
+            and not str(e["source_hash"]).endswith("+dirty")
+            and not str(e["source_hash"]).startswith("mixed:")}
+
+
+def write_references(path: Path, benchmark: str, section: str, entries: dict):
+    """Write the references file: `reference_header` and {section: entries}."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"header": reference_header(benchmark), section: entries}))
+
+
+def needs_replay(entry: dict) -> bool:
+    """Whether a stored reference was computed on other model sources than the tree's."""
+    return str(entry.get("source_hash")) != model_source_hash()
+
+
+def replays(entry: dict, replay: dict, keys=("theta", "tip")) -> float | None:
+    """The largest difference [rad or m] between a stored reference and the replay of its first
+    REPLAY_STEPS communication steps on the present code (over `keys` both have), None when the
+    replay does not agree within REPLAY_TOL or is shorter than REPLAY_STEPS."""
+    worst = 0.0
+    for k in keys:
+        if k not in entry or k not in replay:
+            continue
+        a, b = entry[k][: REPLAY_STEPS + 1], replay[k][: REPLAY_STEPS + 1]
+        if len(a) < REPLAY_STEPS + 1 or len(b) < REPLAY_STEPS + 1:
+            return None
+        worst = max(worst, max(abs(float(x) - float(y)) for x, y in zip(a, b)))
+    return worst if worst <= REPLAY_TOL else None
 
 
 # ------------------------------------------------------------------------------- workers

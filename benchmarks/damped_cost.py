@@ -24,8 +24,9 @@ subprocess of one invocation:
 The accuracy criterion (issue 24): max |θ − θ_ref| ≤ THETA_TOL and max |tip − tip_ref| ≤ TIP_TOL
 times the reference's peak |tip| (at least TIP_FLOOR) over the communication points.
 
-Results: benchmarks/results/damped_cost.{csv,md}; every run's θ and tip in damped_references.json
-(reused with --reuse-references when the model sources, the machine and the settings match).
+Results: benchmarks/results/damped_cost.{csv,md}; every reference run's θ and tip in
+benchmarks/references/damped_references.json (data: `common`'s references rule; reused with
+--reuse-references when the settings match, replayed where computed on other model sources).
 """
 from __future__ import annotations
 
@@ -37,13 +38,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, parse_or_work, peak_rss_mb, read_cache,  # noqa: E402
-                    result_header, run_worker, seal, source_hash, write_csv, write_json,
-                    write_md)
+from common import (REPLAY_STEPS, RESULTS, needs_replay, parse_or_work,  # noqa: E402
+                    peak_rss_mb, read_references, references_dir, replays, result_header,
+                    run_worker, seal, source_hash, write_csv, write_md, write_references)
 from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
-OUTPUTS = ("damped_cost.csv", "damped_cost.md", "damped_references.json")
-CACHE = RESULTS / "damped_references.json"
+OUTPUTS = ("damped_cost.csv", "damped_cost.md")
+CACHE = references_dir() / "damped_references.json"
 
 DT_MAX = 0.04  # the FMU's default
 THETA_TOL = 1e-4  # [rad]: the FMU's default theta_tol, and the accuracy criterion
@@ -125,12 +126,13 @@ def _model(c: dict):
     return FullPendulum(p, sc.theta0, options=SolverOptions(scheme=c["scheme"], tol_u=REF_TOL_U))
 
 
-def _run(m, sc, dt_max: float):
-    """θ and tip deflection at every communication point, wall and CPU time of the loop [s]."""
+def _run(m, sc, dt_max: float, steps: int = 10 ** 9):
+    """θ and tip deflection at every communication point (of the first `steps` communication
+    steps), wall and CPU time of the loop [s]."""
     law = sc.law(m.rigid)
     th, tip = [m.theta], [m.tip_deflection()]
     wall, cpu = time.perf_counter(), time.process_time()
-    for k in range(int(round(sc.t_end / H))):
+    for k in range(min(int(round(sc.t_end / H)), steps)):
         m.advance(law(m.theta, m.omega, k * H), H, dt_max)
         th.append(m.theta)
         tip.append(m.tip_deflection())
@@ -154,7 +156,7 @@ def worker(c: dict) -> dict:
     m = _model(c)
     setup = time.perf_counter() - t0
     dt_max = c["dt"] if c["kind"] == "level" else DT_MAX
-    th, tip, wall, cpu = _run(m, sc, dt_max)
+    th, tip, wall, cpu = _run(m, sc, dt_max, c.get("steps", 10 ** 9))
     st, total = dict(m.stats), wall
     for _ in range(REPEATS - 1 if c["kind"] != "level" else 0):
         if total > REPEAT_BUDGET:
@@ -201,25 +203,36 @@ def configurations(names: list[str], cost_only: frozenset = frozenset()) -> list
     return cfgs + sorted(runs.values(), key=cost)
 
 
-def load_cache(header: dict) -> dict:
-    """run key -> stored run of CACHE measured on the model sources and machine of `header`."""
-    return {k: r for k, r in read_cache(CACHE, header, "runs").items()
-            if r.get("source_hash") == header["model_source_hash"]
-            and r.get("ref_tol_u") == REF_TOL_U}
+def load_cache(header: dict | None = None) -> dict:
+    """run key -> stored reference run of CACHE that solves the present problem with the present
+    Newton tolerance (`common.read_references`; one computed on other model sources is replayed
+    before use, `_execute`)."""
+    return {k: r for k, r in read_references(CACHE, "runs").items()
+            if r.get("ref_tol_u") == REF_TOL_U}
 
 
-def _execute(cfgs: list[dict], cache: dict, reuse: bool, info: dict):
-    """Run (or take from the cache) every configuration; (scene, kind) or run key -> result,
-    and the failures."""
-    results, failed = {}, []
+def _execute(cfgs: list[dict], cache: dict, reuse: bool):
+    """Run (or take from the cache) every configuration: (scene, kind) or run key -> result, the
+    failures, reference run key -> how it was had (`references_summary`), and the model sources
+    of the runs made."""
+    results, failed, done, hashes = {}, [], {}, []
     for i, c in enumerate(cfgs):
         key = run_key(c["scene"], [c["scheme"], c["dt"], c["mesh"]]) if c["kind"] == "level" \
             else (c["scene"], c["kind"])
         label = key if isinstance(key, str) else " ".join(key)
         if reuse and isinstance(key, str) and key in cache:
-            results[key] = cache[key]
-            print(f"[{i + 1}/{len(cfgs)}] {label}: stored ({CACHE.name})", flush=True)
-            continue
+            how = "stored"
+            if needs_replay(cache[key]):
+                diff = replays(cache[key], run_worker(Path(__file__), dict(c, steps=REPLAY_STEPS),
+                                                      timeout=3600.0))
+                how = None if diff is None else \
+                    f"stored (computed on {cache[key]['source_hash']}, replayed within {diff:.1g})"
+            if how is not None:
+                results[key] = cache[key]
+                done[key] = how
+                print(f"[{i + 1}/{len(cfgs)}] {label}: {how} ({CACHE.name})", flush=True)
+                continue
+            print(f"[{i + 1}/{len(cfgs)}] {label}: its replay disagrees, recomputed", flush=True)
         try:
             r = run_worker(Path(__file__), c, timeout=4 * 3600.0)
         except RuntimeError as e:  # a step failure: recorded, the benchmark goes on
@@ -228,15 +241,18 @@ def _execute(cfgs: list[dict], cache: dict, reuse: bool, info: dict):
             print(f"[{i + 1}/{len(cfgs)}] {label}: FAILED {failed[-1]['failure']}", flush=True)
             continue
         results[key] = r
+        hashes.append(r["source_hash"])
         if isinstance(key, str):
+            done[key] = "computed"
             cache[key] = {k: r[k] for k in ("theta", "tip", "wall_per_sim_s", "newton_per_stage",
                                             "ndof", "beta", "f1", "source_hash")}
             cache[key]["ref_tol_u"] = REF_TOL_U
-            write_json(CACHE, info, {"runs": cache})
+            write_references(CACHE, "damped_cost", "runs",
+                             {**read_references(CACHE, "runs"), **cache})
         print(f"[{i + 1}/{len(cfgs)}] {label}: {r['wall_per_sim_s']:.2f} s/s, "
               f"{r['newton_per_stage']:.2f} it/stage, {r['stages_per_comm']:.1f} stages/step, "
               f"dofs {r['ndof']}", flush=True)
-    return results, failed
+    return results, failed, done, hashes
 
 
 TIP_TOL = 0.02    # of the reference's peak |tip|
@@ -368,8 +384,8 @@ def main(argv=None):
                     help="comma-separated scenes whose cost alone is measured, without the "
                     "converged reference (the steel one at H/128 takes hours)")
     ap.add_argument("--reuse-references", action="store_true",
-                    help=f"take the reference runs stored in {CACHE.name} by an earlier run on "
-                    "the same model sources and machine instead of recomputing them")
+                    help=f"take the reference runs stored in {CACHE.name} instead of "
+                    "recomputing them (replayed where computed on other model sources)")
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
@@ -379,11 +395,19 @@ def main(argv=None):
     info = result_header("damped_cost", settings=settings_text())
     t_start = time.perf_counter()
     cost_only = frozenset(filter(None, a.cost_only.split(",")))
-    results, failed = _execute(configurations(names, cost_only), load_cache(info),
-                               a.reuse_references, info)
+    results, failed, done, hashes = _execute(configurations(names, cost_only), load_cache(),
+                                             a.reuse_references)
     rows = [analyse(n, results) for n in names]
-    report(rows, failed, info, round(time.perf_counter() - t_start, 1),
-           [r["source_hash"] for r in results.values()])
+    info["references"] = references_summary(done)
+    report(rows, failed, info, round(time.perf_counter() - t_start, 1), hashes)
+
+
+def references_summary(done: dict) -> str:
+    """How the table's reference runs were had: counts of "computed", "stored" and replayed."""
+    counts = {}
+    for how in done.values():
+        counts[how] = counts.get(how, 0) + 1
+    return "; ".join(f"{n} {how}" for how, n in sorted(counts.items())) or "none"
 
 
 def settings_text() -> str:

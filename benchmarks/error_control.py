@@ -14,7 +14,8 @@ steps and small rotations per step (`reference_settings`), no error control. Ver
 every step it returned OK (all of a completed run, those before a refusal) is within theta_tol;
 "bounds" when the estimate is at least the true error; "within 10x" when it bounds it and is at
 most ten times it (the true error floored at 1e-9 rad), as issue 22 asks. Writes
-benchmarks/results/error_control.{md,csv} and the references to error_control_references.json.
+benchmarks/results/error_control.{md,csv} and the references to
+benchmarks/references/error_control_references.json (data: `common`'s references rule).
 """
 from __future__ import annotations
 
@@ -27,14 +28,15 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, parse_or_work, read_cache, result_header,  # noqa: E402
-                    run_worker, seal, write_csv, write_json, write_md)
+from common import (REPLAY_STEPS, RESULTS, needs_replay, parse_or_work,  # noqa: E402
+                    read_references, references_dir, replays, result_header, run_worker, seal,
+                    source_hash, write_csv, write_md, write_references)
 from pendulum_lab.scenes import FLEXIBLE, PERTURBED, H  # noqa: E402
 
-OUTPUTS = ("error_control.md", "error_control.csv", "error_control_references.json")
+OUTPUTS = ("error_control.md", "error_control.csv")
 TOLS = (1e-4, 1e-5)
 KINDS = ("auto", "full")
-REF_CACHE = RESULTS / "error_control_references.json"
+REF_CACHE = references_dir() / "error_control_references.json"
 FLOOR = 1e-9   # [rad] the true error below which the estimate's ratio is taken against this
 
 
@@ -101,7 +103,7 @@ def worker(c: dict) -> dict:
                     "estimate": math.nan, "wall": 0.0}
     law, theta, status, reason = sc.law(m.rigid), [m.theta], "completed", ""
     t0 = time.perf_counter()
-    for k in range(int(round(sc.t_end / H))):
+    for k in range(min(int(round(sc.t_end / H)), c.get("steps", 10 ** 9))):
         try:
             m.advance(law(m.theta, m.omega, k * H), H, dt_max)
         except StepFailure as e:
@@ -109,7 +111,8 @@ def worker(c: dict) -> dict:
             break
         theta.append(m.theta)
     return {"theta": theta, "status": status, "reason": reason, "wall": time.perf_counter() - t0,
-            "estimate": float(getattr(m, "error_estimate", math.nan))}
+            "estimate": float(getattr(m, "error_estimate", math.nan)),
+            "source_hash": source_hash()}
 
 
 def configurations(names, references: dict):
@@ -135,11 +138,27 @@ def verdict(run: dict, ref, tol: float) -> dict:
                 ratio=est / max(err, FLOOR))
 
 
-def load_references(header: dict) -> dict:
-    """scene -> stored reference of REF_CACHE computed on the sources and machine of `header`
-    with the scene's present `reference_settings`."""
-    return {n: r for n, r in read_cache(REF_CACHE, header, "references").items()
-            if _computed_with(r, reference_settings(n))}
+def load_references(names) -> tuple[dict, dict]:
+    """(scene -> stored reference of REF_CACHE of the present problem with the scene's present
+    `reference_settings`, replayed on the present code where it was computed on other model
+    sources (`common.replays`); scene -> what was done) for the scenes `names`."""
+    refs, how = {}, {}
+    stored = read_references(REF_CACHE, "references")
+    for n in names:
+        r = stored.get(n)
+        if r is None or not _computed_with(r, reference_settings(n)):
+            continue
+        if not needs_replay(r):
+            refs[n], how[n] = r, "stored"
+            continue
+        replay = run_worker(Path(__file__), dict(scene=n, kind="reference", steps=REPLAY_STEPS))
+        diff = replays(r, replay, keys=("theta",))
+        if diff is None:
+            how[n] = "its replay disagrees: recomputed"
+        else:
+            refs[n] = r
+            how[n] = f"stored (computed on {r['source_hash']}, replayed within {diff:.1g})"
+    return refs, how
 
 
 def table(rows: list[dict]) -> str:
@@ -160,7 +179,8 @@ def main(argv=None):
         return
     names = a.only.split(",") if a.only else [*FLEXIBLE, *PERTURBED]
     info = result_header("error_control", H=H, tolerances=list(TOLS), fidelities=list(KINDS))
-    refs = load_references(info)
+    refs, provenance = load_references(names)
+    stored = read_references(REF_CACHE, "references")  # the other scenes' stay in the file
     rows, hashes = [], []
     for c in configurations(names, refs):
         t0 = time.perf_counter()
@@ -168,13 +188,17 @@ def main(argv=None):
         hashes.append(out.pop("source_hash", None))
         if c["kind"] == "reference":
             refs[c["scene"]] = dict(out if out["status"] == "completed" else {"theta": []},
-                                    settings=reference_settings(c["scene"]))
-            write_json(REF_CACHE, info, {"references": refs})
+                                    settings=reference_settings(c["scene"]),
+                                    source_hash=hashes[-1])
+            provenance[c["scene"]] = "computed"
+            stored[c["scene"]] = refs[c["scene"]]
+            write_references(REF_CACHE, "error_control", "references", stored)
         else:
             rows.append(dict(scene=c["scene"], theta_tol=c["tol"], fidelity=c["kind"],
                              **verdict(out, refs.get(c["scene"]), c["tol"])))
             print(table(rows[-1:]).splitlines()[-1], f"({time.perf_counter() - t0:.0f} s)",
                   flush=True)
+    info["references"] = "; ".join(f"{k}: {v}" for k, v in provenance.items()) or "none"
     info = seal(info, [h for h in hashes if h])
     write_csv(RESULTS / "error_control.csv", rows, info)
     wrong = [r for r in rows if str(r.get("ok", "")).startswith("WRONG OK")]

@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import (RESULTS, parse_or_work, result_header, run_worker, seal,  # noqa: E402
                     source_hash, write_csv, write_md)
-from flex_cost import REF_CACHE, load_references, reference_settings  # noqa: E402
+from flex_cost import REF_CACHE, load_references, stored_reference  # noqa: E402
 from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
 OUTPUTS = ("excited_rule.csv", "excited_rule.md")
@@ -65,18 +65,16 @@ def main(argv=None):
     if a is None:
         return
     info, t0 = result_header("excited_rule"), time.perf_counter()
-    refs = load_references(info)  # only references of the same model sources and machine
+    refs = load_references()  # replayed where computed on other model sources
     if not refs:
-        print(f"no references of these model sources in {REF_CACHE.name}: no theta errors "
+        print(f"no references of this problem in {REF_CACHE.name}: no theta errors "
               "(python -m benchmarks flex_cost --references-only computes them)", flush=True)
     rows, hashes = [], []
     for scene in FLEXIBLE:
         if a.only and scene not in a.only.split(","):
             continue
         row = {"scene": scene}
-        ref = refs.get(scene)
-        if ref is not None and ref.get("settings") != reference_settings(scene):
-            ref = None
+        ref, _ = stored_reference(scene, refs)
         for rule in (True, False):
             tag = "on" if rule else "off"
             try:
@@ -114,7 +112,7 @@ def main(argv=None):
         rows.append(row)
     header = seal(dict(info, settings=f"H {H} s, scheme auto, dt_max 0.04, default meshes; "
                                       f"references of {REF_CACHE.name} (flex_cost.py)"
-                                      + ("" if refs else ": none of these model sources"),
+                                      + ("" if refs else ": none of this problem"),
                        total_wall_s=round(time.perf_counter() - t0, 1)), hashes)
     cols = ["scene", "q_median", "q_p90", "q_max", "excited_steps", "comm_steps",
             "on_theta_err", "off_theta_err", "on_wall_per_sim_s", "off_wall_per_sim_s",

@@ -4,7 +4,7 @@
     python benchmarks/flex_cost.py --quick    # steel, soft and slender_2mm, no references
     python benchmarks/flex_cost.py --only soft,soft_torque
     python benchmarks/flex_cost.py --references soft,slender_2mm   # references for a subset
-    python benchmarks/flex_cost.py --reuse-references   # the references of flex_references.json
+    python benchmarks/flex_cost.py --reuse-references   # the stored references (replayed)
     python benchmarks/flex_cost.py --references-only    # compute the references and stop
 
 Scenes (pendulum_lab.scenes, group flexible): the steel default and the flexible bodies of issue 10, each
@@ -24,7 +24,10 @@ Per scene, in fresh subprocesses of one invocation:
 * the ratio of each scene's wall per simulated second to the steel default's of the same run,
   and the steel closed loop (the main job's PID at H = 0.01) against the tutorial's scheme.
 
-Results: benchmarks/results/flex_cost.{csv,md} with machine and settings in the header.
+Results: benchmarks/results/flex_cost.{csv,md} with machine and settings in the header; the
+references in benchmarks/references/flex_references.json (data: `common`'s references rule;
+with --reuse-references a stored one is replayed where the model sources changed, and the
+header's "references" says per scene what was done).
 """
 from __future__ import annotations
 
@@ -37,13 +40,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (RESULTS, parse_or_work, peak_rss_mb, read_cache,  # noqa: E402
-                    result_header, run_worker, seal, source_hash, write_csv, write_json,
-                    write_md)
+from common import (REPLAY_STEPS, RESULTS, needs_replay, parse_or_work,  # noqa: E402
+                    peak_rss_mb, read_references, references_dir, replays, result_header,
+                    run_worker, seal, source_hash, write_csv, write_md, write_references)
 from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
-OUTPUTS = ("flex_cost.csv", "flex_cost.md", "flex_choice.csv", "flex_references.json",
-           "flex_cost_quick.csv", "flex_cost_quick.md")
+OUTPUTS = ("flex_cost.csv", "flex_cost.md", "flex_choice.csv", "flex_cost_quick.csv",
+           "flex_cost_quick.md")
 
 REF_DT = 0.0025
 # scenes whose yoshida4 0.0025 s run is more than 1e-5 rad off suzuki4 at 0.000625 s on the same
@@ -61,14 +64,29 @@ def reference_settings(scene: str) -> list:
     """[scheme, dt_max, mesh rule] of the scene's converged reference."""
     return ["suzuki4", REF_FINE_DT, REF_MESH] if scene in REF_FINE else \
         ["yoshida4", REF_DT, REF_MESH]
-REF_CACHE = RESULTS / "flex_references.json"  # θ and tip of every converged reference
+REF_CACHE = references_dir() / "flex_references.json"  # θ and tip of every converged reference
 
 
-def load_references(header: dict) -> dict:
-    """scene -> stored reference of REF_CACHE, if it was computed on the model sources and the
-    machine of `header` (else none: a table does not mix sources or machines)."""
-    return {scene: ref for scene, ref in read_cache(REF_CACHE, header, "references").items()
-            if ref.get("source_hash") == header["model_source_hash"]}
+def load_references(header: dict | None = None) -> dict:
+    """scene -> stored reference of REF_CACHE that solves the present problem
+    (`common.read_references`; one computed on other model sources is replayed before use)."""
+    return read_references(REF_CACHE, "references")
+
+
+def stored_reference(scene: str, cache: dict) -> tuple[dict | None, str]:
+    """The stored reference of `scene` with its present settings, replayed on the present code
+    where it was computed on other model sources (`common.replays`), and what was done; None when
+    there is none or its replay disagrees."""
+    ref = cache.get(scene)
+    if not ref or ref.get("settings") != reference_settings(scene):
+        return None, "none stored"
+    if not needs_replay(ref):
+        return ref, "stored"
+    replay = run_worker(Path(__file__), dict(scene=scene, kind="reference", steps=REPLAY_STEPS))
+    diff = replays(ref, replay)
+    if diff is None:
+        return None, "its replay disagrees: recomputed"
+    return ref, f"stored (computed on {ref['source_hash']}, replayed within {diff:.1g})"
 
 
 THETA_TOL = 1e-4  # auto's default theta_tol [rad]
@@ -90,11 +108,12 @@ def _build(kind: str, p, theta0: float, scene: str = ""):
         scheme=reference_settings(scene)[0] if kind == "reference" else "auto"))
 
 
-def _run(m, kind: str, sc, scene: str = ""):
-    """θ and tip deflection at every communication point, wall and CPU time of the loop [s]."""
+def _run(m, kind: str, sc, scene: str = "", steps: int = 10 ** 9):
+    """θ and tip deflection at every communication point (the first `steps` communication steps),
+    wall and CPU time of the loop [s]."""
     dt_max = reference_settings(scene)[1] if kind == "reference" else 0.04
     law = sc.law(m.rigid)
-    n = int(round(sc.t_end / H))
+    n = min(int(round(sc.t_end / H)), steps)
     th, tip = [m.theta], [0.0 if kind == "tutorial" else m.tip_deflection()]
     wall, cpu = time.perf_counter(), time.process_time()
     for k in range(n):
@@ -120,7 +139,7 @@ def worker(c: dict) -> dict:
     t0 = time.perf_counter()
     m = _build(c["kind"], p, theta0, c["scene"])
     setup = time.perf_counter() - t0
-    th, tip, wall, cpu = _run(m, c["kind"], sc, c["scene"])
+    th, tip, wall, cpu = _run(m, c["kind"], sc, c["scene"], c.get("steps", 10 ** 9))
     if c["kind"] in FIDELITIES:  # runs of 10-20 ms: the best of repeated runs from the start
         total = wall
         for _ in range(REPEATS - 1):
@@ -266,8 +285,8 @@ def main(argv=None):
     ap.add_argument("--references", help="comma-separated scenes that get the converged reference "
                     "(default: all)")
     ap.add_argument("--reuse-references", action="store_true",
-                    help=f"take the references stored in {REF_CACHE.name} by an earlier run "
-                    "on the same model sources and machine instead of recomputing them")
+                    help=f"take the references stored in {REF_CACHE.name} instead of "
+                    "recomputing them (replayed where computed on other model sources)")
     ap.add_argument("--references-only", action="store_true",
                     help=f"compute the references (of --references) into {REF_CACHE.name} and stop")
     a = parse_or_work(ap, worker, argv)
@@ -275,14 +294,15 @@ def main(argv=None):
         return
     info, t_start, results = result_header("flex_cost"), time.perf_counter(), {}
     failed = []
-    cache = load_references(info)
+    cache, hashes, provenance = load_references(), [], {}
     for i, c in enumerate(configurations(a.quick, a.only, a.references, a.references_only)):
-        stored = cache.get(c["scene"], {})
-        if c["kind"] == "reference" and a.reuse_references and stored and \
-                stored.get("settings") == reference_settings(c["scene"]):
-            results[(c["scene"], c["kind"])] = cache[c["scene"]]
-            print(f"[{i + 1}] {c['scene']} reference: stored ({REF_CACHE.name})", flush=True)
-            continue
+        if c["kind"] == "reference" and a.reuse_references:
+            ref, how = stored_reference(c["scene"], cache)
+            provenance[c["scene"]] = how
+            if ref is not None:
+                results[(c["scene"], c["kind"])] = ref
+                print(f"[{i + 1}] {c['scene']} reference: {how} ({REF_CACHE.name})", flush=True)
+                continue
         try:
             r = run_worker(Path(__file__), c)
         except RuntimeError as e:  # a step failure of the run: recorded, the benchmark goes on
@@ -291,19 +311,22 @@ def main(argv=None):
             print(f"[{i + 1}] {c['scene']} {c['kind']}: FAILED {failed[-1]['failure']}", flush=True)
             continue
         results[(c["scene"], c["kind"])] = r
+        hashes.append(r["source_hash"])
         if c["kind"] == "reference":
+            provenance[c["scene"]] = "computed"
             cache[c["scene"]] = {k: r[k] for k in ("theta", "tip", "wall_per_sim_s",
                                                   "newton_per_stage", "ndof", "source_hash")}
             cache[c["scene"]]["settings"] = reference_settings(c["scene"])
-            write_json(REF_CACHE, info, {"references": cache})
+            write_references(REF_CACHE, "flex_cost", "references", cache)
         print(f"[{i + 1}] {c['scene']} {c['kind']}: {r['wall_per_sim_s']:.2f} s/s, "
               f"{r['newton_per_stage']:.2f} it/stage, dofs {r['ndof']}", flush=True)
     if a.references_only:
         return
     rows = analyse({k: v for k, v in results.items() if k[1] not in FIDELITIES})
     rows += [dict(f, wall_per_sim_s=math.nan) for f in failed if f["kind"] == "default"]
+    info["references"] = "; ".join(f"{k}: {v}" for k, v in provenance.items()) or "none"
     report(rows, info, round(time.perf_counter() - t_start, 1), a.quick,
-           choice(results, failed), [r["source_hash"] for r in results.values()])
+           choice(results, failed), hashes)
 
 
 if __name__ == "__main__":

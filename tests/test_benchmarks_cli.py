@@ -2,8 +2,11 @@
 
 `python -m benchmarks` lists every script; `--stale` prints one line per result file whose
 model_source_hash is not the tree's (or missing, dirty, mixed) and nothing otherwise; the hash
-covers fmu_pendulum's subpackages; uncommitted code is refused. Nothing here runs a benchmark.
+covers fmu_pendulum's subpackages; uncommitted code is refused. The converged references are data
+(benchmarks/references/): stale when the problem's sources change, not the integrator's, and
+replayed on other model sources before use. Nothing here runs a benchmark.
 """
+import json
 import os
 import subprocess
 import sys
@@ -20,7 +23,8 @@ SCRIPTS = sorted(p.stem for p in (REPO / "benchmarks").glob("*.py")
 
 
 def cli(*args, results=None):
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", common.RESULTS_ENV)}
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", common.RESULTS_ENV, common.REFERENCES_ENV)}
     if results is not None:
         env[common.RESULTS_ENV] = str(results)
     return subprocess.run([sys.executable, "-m", "benchmarks", *args], cwd=REPO, env=env,
@@ -145,3 +149,67 @@ def test_unknown_benchmark_and_arguments_passed_through():
     assert cli("no_such_benchmark").returncode == 2
     proc = cli("sweep_speedup", "--help")
     assert proc.returncode == 0 and "--allow-dirty" in proc.stdout and "--workers" in proc.stdout
+
+
+def _references_file(folder: Path, problem: str, entries: dict) -> Path:
+    path = folder / "references" / "x_references.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"header": {"problem_source_hash": problem, "cpu": "c", "cores": 2},
+                                "references": entries}))
+    return path
+
+
+def test_stale_lists_references_of_another_problem_or_of_uncommitted_code(tmp_path):
+    problem = common.problem_source_hash()
+    old = "0123456789ab"  # model sources other than the tree's: current data, replayed on use
+    ok = _references_file(tmp_path / "a", problem, {"s": {"theta": [0.0], "source_hash": old}})
+    assert common.reference_staleness(ok, problem) is None
+    other = _references_file(tmp_path / "b", "fedcba987654", {"s": {"source_hash": old}})
+    assert "problem sources fedcba987654" in common.reference_staleness(other, problem)
+    dirty = _references_file(tmp_path / "c", problem, {"s": {"source_hash": old + "+dirty"}})
+    assert "+dirty" in common.reference_staleness(dirty, problem)
+    proc = cli("--stale", results=tmp_path / "b")
+    assert proc.returncode == 1 and "x_references.json: problem sources" in proc.stdout
+    assert cli("--stale", results=tmp_path / "a").returncode == 0
+
+
+def test_the_problem_hash_covers_the_body_and_scenes_not_the_integrator(tmp_path):
+    for rel in common.PROBLEM_SOURCES:
+        path = tmp_path / rel
+        if rel.endswith(".py"):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text("x = 1\n")
+        else:
+            path.mkdir(parents=True, exist_ok=True)
+            (path / "geometry.py").write_text("y = 1\n")
+    h0 = common.problem_source_hash(tmp_path)
+    (tmp_path / "fmu_pendulum" / "full" / "accuracy.py").write_text("the error control\n")
+    (tmp_path / "fmu_pendulum" / "full" / "model.py").write_text("the integrator\n")
+    assert common.problem_source_hash(tmp_path) == h0
+    (tmp_path / "fmu_pendulum" / "body" / "geometry.py").write_text("y = 2\n")
+    h1 = common.problem_source_hash(tmp_path)
+    (tmp_path / "pendulum_lab" / "scenes.py").write_text("x = 2\n")
+    assert len({h0, h1, common.problem_source_hash(tmp_path)}) == 3
+
+
+def test_a_reference_replays_only_within_the_tolerance_and_over_every_replayed_step():
+    n = common.REPLAY_STEPS + 1
+    stored = {"theta": [0.1 * k for k in range(10)], "tip": [1e-3] * 10}
+    same = {"theta": stored["theta"][:n], "tip": stored["tip"][:n]}
+    assert common.replays(stored, same) == 0.0
+    off = dict(same, theta=[x + 2 * common.REPLAY_TOL for x in same["theta"]])
+    assert common.replays(stored, off) is None
+    tip_off = dict(same, tip=[x + 2 * common.REPLAY_TOL for x in same["tip"]])
+    assert common.replays(stored, tip_off) is None
+    assert common.replays(stored, tip_off, keys=("theta",)) == 0.0
+    assert common.replays(stored, {"theta": same["theta"][:-1]}) is None
+
+
+def test_the_committed_references_solve_the_present_problem():
+    folder = REPO / "benchmarks" / "references"
+    files = sorted(folder.glob("*.json"))
+    assert {f.name for f in files} >= {"flex_references.json", "damped_references.json",
+                                       "error_control_references.json"}
+    problem = common.problem_source_hash()
+    for f in files:
+        assert common.reference_staleness(f, problem) is None, f.name
