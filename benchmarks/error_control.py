@@ -2,6 +2,7 @@
 
     python -m benchmarks error_control                      # every scene, hours
     python -m benchmarks error_control --only steel,steel_torque,steel_hold
+    python -m benchmarks error_control --references-only   # the missing references, then stop
 
 The brute-force table of the accuracy issue: the flexible scenes (pendulum_lab.scenes group
 "flexible": the steel default and the flexible bodies, released / under torque / held, undamped
@@ -174,6 +175,8 @@ def table(rows: list[dict]) -> str:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", help="comma-separated scene names")
+    ap.add_argument("--references-only", action="store_true",
+                    help=f"compute the missing references into {REF_CACHE.name} and stop")
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
@@ -183,6 +186,8 @@ def main(argv=None):
     stored = read_references(REF_CACHE, "references")  # the other scenes' stay in the file
     rows, hashes = [], []
     for c in configurations(names, refs):
+        if a.references_only and c["kind"] != "reference":
+            continue
         t0 = time.perf_counter()
         out = run_worker(Path(__file__), c)
         hashes.append(out.pop("source_hash", None))
@@ -198,6 +203,8 @@ def main(argv=None):
                              **verdict(out, refs.get(c["scene"]), c["tol"])))
             print(table(rows[-1:]).splitlines()[-1], f"({time.perf_counter() - t0:.0f} s)",
                   flush=True)
+    if a.references_only:
+        return
     info["references"] = "; ".join(f"{k}: {v}" for k, v in provenance.items()) or "none"
     info = seal(info, [h for h in hashes if h])
     write_csv(RESULTS / "error_control.csv", rows, info)
