@@ -11,7 +11,8 @@ auto and full at the FMU's defaults (H = 0.01 s, dt_max 0.04, scheme auto, the h
 scene's length). Per run, in a fresh process: whether it completed or was refused (and why), the
 largest |θ − θ_ref| against the converged reference over the steps it took, its final
 error_estimate, and the wall time. The reference: the twice-finer mesh with small internal
-steps and small rotations per step (`reference_settings`), no error control. Verdicts: "ok" when
+steps and small rotations per step (`reference_settings`), no error control; on a damped scene,
+damped_cost's converged reference (`damped_reference`). Verdicts: "ok" when
 every step it returned OK (all of a completed run, those before a refusal) is within theta_tol;
 "bounds" when the estimate is at least the true error; "within 10x" when it bounds it and is at
 most ten times it (the true error floored at 1e-9 rad), as issue 22 asks. Writes
@@ -117,6 +118,8 @@ def worker(c: dict) -> dict:
 
 
 def configurations(names, references: dict):
+    """The missing references of the undamped scenes (a damped one is damped_cost's), then every
+    run."""
     cfgs = [dict(scene=n, kind="reference") for n in names if n not in references]
     return cfgs + [dict(scene=n, kind=k, tol=tol) for n in names for tol in TOLS for k in KINDS]
 
@@ -139,6 +142,28 @@ def verdict(run: dict, ref, tol: float) -> dict:
                 ratio=est / max(err, FLOOR))
 
 
+def damped_reference(name: str) -> tuple[dict | None, str]:
+    """The converged reference of a damped scene: damped_cost's (its recipe per body, checked
+    against the next coarser setting; `damped_cost.reference_runs`), each run replayed where it
+    was computed on other model sources; (None, why) when it is not stored or does not
+    replay."""
+    import damped_cost
+    cache, runs = damped_cost.load_cache(), []
+    for r in damped_cost.reference_runs(name)["ref"]:
+        entry = cache.get(damped_cost.run_key(name, r))
+        if entry is None:
+            return None, "no damped_cost reference"
+        if needs_replay(entry):
+            c = dict(scene=name, kind="level", scheme=r[0], dt=r[1], mesh=r[2],
+                     steps=REPLAY_STEPS)
+            if replays(entry, run_worker(Path(damped_cost.__file__), c)) is None:
+                return None, "damped_cost's reference does not replay"
+        runs.append(entry)
+    theta = [float(x) for x in damped_cost.combine(runs)["theta"]]
+    return ({"theta": theta, "status": "completed", "source_hash": runs[0]["source_hash"]},
+            f"damped_cost's ({damped_cost.settings_of(name)})")
+
+
 def load_references(names) -> tuple[dict, dict]:
     """(scene -> stored reference of REF_CACHE of the present problem with the scene's present
     `reference_settings`, replayed on the present code where it was computed on other model
@@ -146,6 +171,9 @@ def load_references(names) -> tuple[dict, dict]:
     refs, how = {}, {}
     stored = read_references(REF_CACHE, "references")
     for n in names:
+        if scene(n).params.get("damping_ratio", 0.0):
+            refs[n], how[n] = damped_reference(n)
+            continue
         r = stored.get(n)
         if r is None or not _computed_with(r, reference_settings(n)):
             continue
@@ -192,7 +220,9 @@ def main(argv=None):
         out = run_worker(Path(__file__), c)
         hashes.append(out.pop("source_hash", None))
         if c["kind"] == "reference":
-            refs[c["scene"]] = dict(out if out["status"] == "completed" else {"theta": []},
+            refs[c["scene"]] = dict(out if out["status"] == "completed" else
+                                    {"theta": [], "status": out["status"],
+                                     "reason": out["reason"]},
                                     settings=reference_settings(c["scene"]),
                                     source_hash=hashes[-1])
             provenance[c["scene"]] = "computed"
