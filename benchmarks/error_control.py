@@ -3,6 +3,7 @@
     python -m benchmarks error_control                      # every scene, hours
     python -m benchmarks error_control --only steel,steel_torque,steel_hold
     python -m benchmarks error_control --references-only   # the missing references, then stop
+    python -m benchmarks error_control --jobs 2             # two runs at a time
 
 The brute-force table of the accuracy issue: the flexible scenes (pendulum_lab.scenes group
 "flexible": the steel default and the flexible bodies, released / under torque / held, undamped
@@ -200,11 +201,24 @@ def table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def _in_parallel(cfgs: list[dict], jobs: int):
+    """(index in cfgs, worker result) of every run, `jobs` worker processes at a time, as they
+    finish. Each run's wall time is its own process's; two at a time on a 2-core machine leave
+    each its core."""
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+    with ThreadPoolExecutor(max(1, jobs)) as pool:
+        futures = {pool.submit(run_worker, Path(__file__), c): i for i, c in enumerate(cfgs)}
+        for f in as_completed(futures):
+            yield futures[f], f.result()
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", help="comma-separated scene names")
     ap.add_argument("--references-only", action="store_true",
                     help=f"compute the missing references into {REF_CACHE.name} and stop")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="runs at a time, each in its own process (references: one at a time)")
     a = parse_or_work(ap, worker, argv)
     if a is None:
         return
@@ -213,28 +227,26 @@ def main(argv=None):
     refs, provenance = load_references(names)
     stored = read_references(REF_CACHE, "references")  # the other scenes' stay in the file
     rows, hashes = [], []
-    for c in configurations(names, refs):
-        if a.references_only and c["kind"] != "reference":
-            continue
-        t0 = time.perf_counter()
+    cfgs = configurations(names, refs)
+    for c in [c for c in cfgs if c["kind"] == "reference"]:
         out = run_worker(Path(__file__), c)
         hashes.append(out.pop("source_hash", None))
-        if c["kind"] == "reference":
-            refs[c["scene"]] = dict(out if out["status"] == "completed" else
-                                    {"theta": [], "status": out["status"],
-                                     "reason": out["reason"]},
-                                    settings=reference_settings(c["scene"]),
-                                    source_hash=hashes[-1])
-            provenance[c["scene"]] = "computed"
-            stored[c["scene"]] = refs[c["scene"]]
-            write_references(REF_CACHE, "error_control", "references", stored)
-        else:
-            rows.append(dict(scene=c["scene"], theta_tol=c["tol"], fidelity=c["kind"],
-                             **verdict(out, refs.get(c["scene"]), c["tol"])))
-            print(table(rows[-1:]).splitlines()[-1], f"({time.perf_counter() - t0:.0f} s)",
-                  flush=True)
+        refs[c["scene"]] = dict(out if out["status"] == "completed" else
+                                {"theta": [], "status": out["status"], "reason": out["reason"]},
+                                settings=reference_settings(c["scene"]), source_hash=hashes[-1])
+        provenance[c["scene"]] = "computed"
+        stored[c["scene"]] = refs[c["scene"]]
+        write_references(REF_CACHE, "error_control", "references", stored)
     if a.references_only:
         return
+    runs, by_index = [c for c in cfgs if c["kind"] != "reference"], {}
+    for i, out in _in_parallel(runs, a.jobs):
+        c = runs[i]
+        hashes.append(out.pop("source_hash", None))
+        by_index[i] = dict(scene=c["scene"], theta_tol=c["tol"], fidelity=c["kind"],
+                           **verdict(out, refs.get(c["scene"]), c["tol"]))
+        print(table([by_index[i]]).splitlines()[-1], flush=True)
+    rows = [by_index[i] for i in sorted(by_index)]
     info["references"] = "; ".join(f"{k}: {v}" for k, v in provenance.items()) or "none"
     info = seal(info, [h for h in hashes if h])
     write_csv(RESULTS / "error_control.csv", rows, info)
