@@ -181,6 +181,9 @@ def load_references(names) -> tuple[dict, dict]:
         if not needs_replay(r):
             refs[n], how[n] = r, "stored"
             continue
+        if not len(r.get("theta", [])):  # nothing to replay: the problem's reference run failed
+            refs[n], how[n] = r, f"failed on {r['source_hash']}: {r.get('reason', '')[:80]}"
+            continue
         replay = run_worker(Path(__file__), dict(scene=n, kind="reference", steps=REPLAY_STEPS))
         diff = replays(r, replay, keys=("theta",))
         if diff is None:
