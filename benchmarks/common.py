@@ -308,17 +308,6 @@ def read_json(path: Path):
 
 
 
-def read_cache(path: Path, header: dict, section: str) -> dict:
-    """The `section` of a JSON cache written by `write_json`, if the file exists and was
-    measured on the clean model sources and the machine of `header` (`compatible`); else {}
-    (a table does not mix sources or machines)."""
-    if not Path(path).exists():
-        return {}
-    stored = read_json(path)
-    if not isinstance(stored, dict) or not compatible(stored.get("header"), header):
-        return {}
-    return stored.get(section, {})
-
 def save_png(fig, path: Path, header: dict, **kw):
     """matplotlib figure as PNG with the header in its text chunks."""
     _check_header(header)
@@ -534,6 +523,18 @@ def write_references(path: Path, benchmark: str, section: str, entries: dict):
 def needs_replay(entry: dict) -> bool:
     """Whether a stored reference was computed on other model sources than the tree's."""
     return str(entry.get("source_hash")) != model_source_hash()
+
+
+def take_reference(entry: dict, script: Path, config: dict, keys=("theta", "tip")) -> str | None:
+    """How a stored reference is taken ("stored", or "stored (computed on ..., replayed within
+    ...)" after `replays` on the present code by `script`'s worker of `config` over
+    REPLAY_STEPS), None when its replay disagrees and it must be recomputed."""
+    if not needs_replay(entry):
+        return "stored"
+    diff = replays(entry, run_worker(Path(script), dict(config, steps=REPLAY_STEPS)), keys)
+    if diff is None:
+        return None
+    return f"stored (computed on {entry['source_hash']}, replayed within {diff:.1g})"
 
 
 def replays(entry: dict, replay: dict, keys=("theta", "tip")) -> float | None:

@@ -38,9 +38,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (REPLAY_STEPS, RESULTS, needs_replay, parse_or_work,  # noqa: E402
-                    peak_rss_mb, read_references, references_dir, replays, result_header,
-                    run_worker, seal, source_hash, write_csv, write_md, write_references)
+from common import (RESULTS, parse_or_work, peak_rss_mb, read_references,  # noqa: E402
+                    references_dir, result_header, run_worker, seal, source_hash,
+                    take_reference, write_csv, write_md, write_references)
 from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
 OUTPUTS = ("damped_cost.csv", "damped_cost.md")
@@ -221,12 +221,7 @@ def _execute(cfgs: list[dict], cache: dict, reuse: bool):
             else (c["scene"], c["kind"])
         label = key if isinstance(key, str) else " ".join(key)
         if reuse and isinstance(key, str) and key in cache:
-            how = "stored"
-            if needs_replay(cache[key]):
-                diff = replays(cache[key], run_worker(Path(__file__), dict(c, steps=REPLAY_STEPS),
-                                                      timeout=3600.0))
-                how = None if diff is None else \
-                    f"stored (computed on {cache[key]['source_hash']}, replayed within {diff:.1g})"
+            how = take_reference(cache[key], Path(__file__), c)
             if how is not None:
                 results[key] = cache[key]
                 done[key] = how

@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (REPLAY_STEPS, RESULTS, needs_replay, parse_or_work,  # noqa: E402
-                    read_references, references_dir, replays, result_header, run_worker, seal,
-                    source_hash, write_csv, write_md, write_references)
+from common import (RESULTS, needs_replay, parse_or_work, read_references,  # noqa: E402
+                    references_dir, result_header, run_worker, seal, source_hash,
+                    take_reference, write_csv, write_md, write_references)
 from pendulum_lab.scenes import FLEXIBLE, PERTURBED, H  # noqa: E402
 
 OUTPUTS = ("error_control.md", "error_control.csv")
@@ -154,11 +154,9 @@ def damped_reference(name: str) -> tuple[dict | None, str]:
         entry = cache.get(damped_cost.run_key(name, r))
         if entry is None:
             return None, "no damped_cost reference"
-        if needs_replay(entry):
-            c = dict(scene=name, kind="level", scheme=r[0], dt=r[1], mesh=r[2],
-                     steps=REPLAY_STEPS)
-            if replays(entry, run_worker(Path(damped_cost.__file__), c)) is None:
-                return None, "damped_cost's reference does not replay"
+        c = dict(scene=name, kind="level", scheme=r[0], dt=r[1], mesh=r[2])
+        if take_reference(entry, Path(damped_cost.__file__), c) is None:
+            return None, "damped_cost's reference does not replay"
         runs.append(entry)
     theta = [float(x) for x in damped_cost.combine(runs)["theta"]]
     return ({"theta": theta, "status": "completed", "source_hash": runs[0]["source_hash"]},
@@ -184,13 +182,11 @@ def load_references(names) -> tuple[dict, dict]:
         if not len(r.get("theta", [])):  # nothing to replay: the problem's reference run failed
             refs[n], how[n] = r, f"failed on {r['source_hash']}: {r.get('reason', '')[:80]}"
             continue
-        replay = run_worker(Path(__file__), dict(scene=n, kind="reference", steps=REPLAY_STEPS))
-        diff = replays(r, replay, keys=("theta",))
-        if diff is None:
+        taken = take_reference(r, Path(__file__), dict(scene=n, kind="reference"), ("theta",))
+        if taken is None:
             how[n] = "its replay disagrees: recomputed"
         else:
-            refs[n] = r
-            how[n] = f"stored (computed on {r['source_hash']}, replayed within {diff:.1g})"
+            refs[n], how[n] = r, taken
     return refs, how
 
 

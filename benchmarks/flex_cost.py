@@ -40,9 +40,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (REPLAY_STEPS, RESULTS, needs_replay, parse_or_work,  # noqa: E402
-                    peak_rss_mb, read_references, references_dir, replays, result_header,
-                    run_worker, seal, source_hash, write_csv, write_md, write_references)
+from common import (RESULTS, parse_or_work, peak_rss_mb, read_references,  # noqa: E402
+                    references_dir, result_header, run_worker, seal, source_hash,
+                    take_reference, write_csv, write_md, write_references)
 from pendulum_lab.scenes import FLEXIBLE, H  # noqa: E402
 
 OUTPUTS = ("flex_cost.csv", "flex_cost.md", "flex_choice.csv", "flex_cost_quick.csv",
@@ -80,13 +80,8 @@ def stored_reference(scene: str, cache: dict) -> tuple[dict | None, str]:
     ref = cache.get(scene)
     if not ref or ref.get("settings") != reference_settings(scene):
         return None, "none stored"
-    if not needs_replay(ref):
-        return ref, "stored"
-    replay = run_worker(Path(__file__), dict(scene=scene, kind="reference", steps=REPLAY_STEPS))
-    diff = replays(ref, replay)
-    if diff is None:
-        return None, "its replay disagrees: recomputed"
-    return ref, f"stored (computed on {ref['source_hash']}, replayed within {diff:.1g})"
+    how = take_reference(ref, Path(__file__), dict(scene=scene, kind="reference"))
+    return (None, "its replay disagrees: recomputed") if how is None else (ref, how)
 
 
 THETA_TOL = 1e-4  # auto's default theta_tol [rad]
